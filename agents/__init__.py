@@ -1,0 +1,1 @@
+"""Learned baselines (PPO) driven through slung_env's Controller interface."""

@@ -1,0 +1,172 @@
+"""The slung-load guidance model of the paper's Sec. 6.1: two point masses and a rigid cable.
+
+q = [x_v, y_v, z_v, x_l, y_l, z_l] : (6,) [m], NED (z down), vehicle then load; the vehicle
+point is the cable attachment. u : (3,) [N], the force on the vehicle (eq. 66). Lagrangian
+(eq. 64, with the paper's slip corrected: the vehicle's potential carries M, and with z down
+the potential is V = -g (M z_v + m z_l)):
+
+    L = 1/2 M |xdot_v|^2 + 1/2 m |xdot_l|^2 + g (M z_v + m z_l),
+    h(q) = |x_v - x_l|^2 - L_c^2 = 0  (eq. 65; slack lines not modelled).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import ClassVar
+
+import numpy as np
+
+from planners._validation import positive
+from planners.errors import IntegrationError
+from planners.systems import slung_kernels as kern
+from planners.systems.base import ConstantMassSystem
+
+FT = 0.3048  # [m] per international foot
+LB = 0.45359237  # [kg] per avoirdupois pound
+
+
+@dataclass(frozen=True)
+class SlungLoadPointMass(ConstantMassSystem):
+    """Vehicle and load as point masses on a cable of fixed length, force input on the vehicle."""
+
+    vehicle_mass: float = 64.0  # M [kg]; GTMax, Sec. 1
+    load_mass: float = 8.4 * LB  # m [kg] = 3.810; the 8.4 lb bucket, Sec. 4
+    cable_length: float = 46.0 * FT  # L [m] = 14.021; 46 ft braided nylon line, Sec. 4
+    gravity: float = 9.80665  # g [m/s^2]; standard gravity (the paper gives no value)
+
+    nq: ClassVar[int] = 6
+    nu: ClassVar[int] = 3
+    nc: ClassVar[int] = 1
+
+    def __post_init__(self) -> None:
+        positive("vehicle_mass", self.vehicle_mass)
+        positive("load_mass", self.load_mass)
+        positive("cable_length", self.cable_length)
+        positive("gravity", self.gravity)
+
+    # -- ConstantMassSystem pieces ----------------------------------------------------------
+
+    @cached_property
+    def mass_matrix(self) -> np.ndarray:
+        return np.diag([self.vehicle_mass] * 3 + [self.load_mass] * 3)
+
+    @cached_property
+    def input_matrix(self) -> np.ndarray:
+        return np.vstack([np.eye(3), np.zeros((3, 3))])
+
+    @cached_property
+    def _gravity_gradient(self) -> np.ndarray:
+        return -self.gravity * np.array([0, 0, self.vehicle_mass, 0, 0, self.load_mass], float)
+
+    def potential(self, q: np.ndarray) -> float:
+        return -self.gravity * (self.vehicle_mass * q[2] + self.load_mass * q[5])
+
+    def potential_gradient(self, q: np.ndarray) -> np.ndarray:
+        return self._gravity_gradient
+
+    def potential_hessian(self, q: np.ndarray) -> np.ndarray:
+        return self._zeros_qq
+
+    def constraint(self, q: np.ndarray) -> np.ndarray:
+        d = q[:3] - q[3:]
+        return np.array([d @ d - self.cable_length**2])
+
+    def constraint_jacobian(self, q: np.ndarray) -> np.ndarray:
+        d = q[:3] - q[3:]
+        return 2.0 * np.concatenate([d, -d])[None, :]
+
+    def constraint_hessian(self, q: np.ndarray) -> np.ndarray:
+        eye = np.eye(3)
+        return 2.0 * np.block([[eye, -eye], [-eye, eye]])[None, :, :]
+
+    # -- continuous dynamics (compiled) -----------------------------------------------------
+
+    def constrained_dynamics(
+        self, q: np.ndarray, v: np.ndarray, u: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        a = np.empty(6)
+        status, lam = kern.constrained_acceleration(_c(q), _c(v), _c(u), *self._euler_params, a)
+        _raise_on_bad_point(status)
+        return a, np.array([lam])
+
+    def acceleration_jacobians(
+        self, q: np.ndarray, v: np.ndarray, u: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a_q, a_v, a_u = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 3))
+        status = kern.acceleration_jacobians(
+            _c(q), _c(v), _c(u), *self._euler_params, a_q, a_v, a_u
+        )
+        _raise_on_bad_point(status)
+        return a_q, a_v, a_u
+
+    # -- helpers ----------------------------------------------------------------------------
+
+    @property
+    def trim_force(self) -> np.ndarray:
+        """u_trim : (3,) [N], the force that holds vehicle and hanging load still: -(M + m) g z."""
+        return np.array([0.0, 0.0, -(self.vehicle_mass + self.load_mass) * self.gravity])
+
+    @property
+    def swing_period(self) -> float:
+        """Small-swing period [s] with the trim force on the vehicle: 2 pi sqrt(L M / (g (M+m))).
+
+        With the centre of mass held, the two bodies swing about it; the reduced length is
+        L M / (M + m).
+        """
+        M, m = self.vehicle_mass, self.load_mass
+        return float(2.0 * np.pi * np.sqrt(self.cable_length * M / (self.gravity * (M + m))))
+
+    def hanging_configuration(self, vehicle_position: np.ndarray) -> np.ndarray:
+        """q : (6,), the load hanging straight below the vehicle at the cable length."""
+        xv = np.asarray(vehicle_position, dtype=np.float64)
+        return np.concatenate([xv, xv + np.array([0.0, 0.0, self.cable_length])])
+
+    # -- compiled discrete kernels used by the discretizations' fast paths ------------------
+    # Each returns its arrays and raises IntegrationError (with the failing knot) on failure.
+
+    def vi_rollout(self, q0, p0, us, dt: float, alpha: float) -> np.ndarray:
+        """Closed-form constrained midpoint rollout: xs : (N+1, 12), x = [q, p]."""
+        xs, _, status, k = kern.vi_rollout(_c(q0), _c(p0), _c(us), dt, alpha, *self._params)
+        _raise_on_status(status, k)
+        return xs
+
+    def vi_linearize_trajectory(self, xs, us, dt: float, alpha: float):
+        """Structured linearization at every knot: As : (N, 12, 12), Bs : (N, 12, 3)."""
+        As, Bs, status, k = kern.vi_linearize_trajectory(_c(xs), _c(us), dt, alpha, *self._params)
+        _raise_on_status(status, k)
+        return As, Bs
+
+    def euler_rollout(self, q0, v0, us, dt: float) -> np.ndarray:
+        """Explicit-Euler rollout: xs : (N+1, 12), x = [q, qdot]."""
+        xs, status, k = kern.euler_rollout(_c(q0), _c(v0), _c(us), dt, *self._euler_params)
+        _raise_on_status(status, k)
+        return xs
+
+    def euler_linearize_trajectory(self, xs, us, dt: float):
+        """Euler linearization A = I + f_x dt, B = f_u dt at every knot."""
+        As, Bs, status, k = kern.euler_linearize_trajectory(_c(xs), _c(us), dt, *self._euler_params)
+        _raise_on_status(status, k)
+        return As, Bs
+
+    @cached_property
+    def _params(self) -> tuple[float, float, float, float]:
+        return (self.vehicle_mass, self.load_mass, self.cable_length, self.gravity)
+
+    @cached_property
+    def _euler_params(self) -> tuple[float, float, float]:
+        return (self.vehicle_mass, self.load_mass, self.gravity)
+
+
+def _c(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+def _raise_on_status(status: int, knot: int = 0) -> None:
+    if status != kern.STATUS_OK:
+        raise IntegrationError(kern.STATUS_MESSAGES[int(status)], knot=max(int(knot), 0))
+
+
+def _raise_on_bad_point(status: int) -> None:
+    if status != kern.STATUS_OK:
+        raise ValueError(f"q: {kern.STATUS_MESSAGES[int(status)]}")

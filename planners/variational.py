@@ -1,0 +1,255 @@
+"""The generalized-midpoint variational integrator of the paper's Sec. 2, and its linearization.
+
+Discrete Lagrangian (eq. 4, with the paper's slip corrected: the configuration is
+(1 - alpha) q_k + alpha q_{k+1})
+
+    L_d(q_k, q_{k+1}) = L(q_alpha, (q_{k+1} - q_k) / dt) dt,
+
+discrete forces F_d^- = (1 - alpha) dt F, F_d^+ = alpha dt F evaluated at (q_alpha, v, u_k)
+(eqs. 17-18: the paper writes 1/2 F and drops dt; these weights are the quadrature of eq. 4
+applied to the virtual work, and equal the paper's eq. 66 at its alpha = 1/2), and the
+constrained position-momentum map (eqs. 20-21, 25-27)
+
+    p_k + D1 L_d(q_k, q_{k+1}) + F_d^- - Dh(q_k)^T lambda_k = 0,   h(q_{k+1}) = 0,
+    p_{k+1} = D2 L_d(q_k, q_{k+1}) + F_d^+.
+
+The implicit equation is solved by Newton's method (Algorithm 1, with the Jacobian of eq. 28),
+or by a system's compiled closed form when it offers one (the slung model does). The
+linearization (eqs. 34-42) differentiates the whole implicit system in (q_{k+1}, lambda_k),
+which extends the paper's unconstrained formulas to the constrained case.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from planners._validation import as_vector, in_closed_interval, positive
+from planners.discretization import CompiledMidpointKernels, Discretization
+from planners.errors import NewtonConvergenceError
+from planners.systems.base import MechanicalSystem
+
+Solver = Literal["auto", "newton", "closed_form"]
+_SOLVERS = ("auto", "newton", "closed_form")
+
+
+class MidpointVI(Discretization):
+    """Forced, constrained midpoint variational integrator on x = [q, p].
+
+    Parameters
+    ----------
+    system : MechanicalSystem
+    dt : float
+        Time step [s], > 0.
+    alpha : float
+        Quadrature point of eq. 4 in [0, 1]; 1/2 (the default) is second-order accurate.
+    solver : {"auto", "newton", "closed_form"}
+        "auto" uses the system's compiled closed form if it has one, else Newton.
+    tol : float
+        Newton stops when the residual's max-norm is <= tol (Algorithm 1) or the Newton step
+        is below round-off relative to q.
+    max_iter : int
+        Newton iteration cap; exceeding it raises NewtonConvergenceError.
+    """
+
+    second_name = "p"
+
+    def __init__(
+        self,
+        system: MechanicalSystem,
+        dt: float,
+        alpha: float = 0.5,
+        *,
+        solver: Solver = "auto",
+        tol: float = 1e-10,
+        max_iter: int = 50,
+    ) -> None:
+        super().__init__(system, dt)
+        self.alpha = in_closed_interval("alpha", alpha, 0.0, 1.0)
+        if solver not in _SOLVERS:
+            raise ValueError(f"solver: must be one of {_SOLVERS}, got {solver!r}")
+        has_closed_form = isinstance(system, CompiledMidpointKernels)
+        if solver == "closed_form" and not has_closed_form:
+            raise ValueError(
+                f"solver: 'closed_form' needs a system with compiled kernels; "
+                f"{type(system).__name__} has none (use 'newton' or 'auto')"
+            )
+        self.solver: Solver = solver
+        self.uses_closed_form = solver != "newton" and has_closed_form
+        self.tol = positive("tol", tol)
+        if int(max_iter) < 1:
+            raise ValueError(f"max_iter: must be an integer >= 1, got {max_iter!r}")
+        self.max_iter = int(max_iter)
+
+    def __repr__(self) -> str:
+        return (
+            f"MidpointVI({self.system!r}, dt={self.dt}, alpha={self.alpha}, solver={self.solver!r})"
+        )
+
+    # -- consistent initial state and velocity ----------------------------------------------
+
+    def initial_state(self, q, qdot, u=None) -> tuple[np.ndarray, np.ndarray]:
+        """(q_0, p_0) whose discrete trajectory matches the continuous one to O(dt^2).
+
+        p_0 = L_v + (alpha - 1/2) dt (L_q + F - (dL_v/dq) qdot) + dt/2 Dh^T Lambda, the Taylor
+        expansion of p_k = D2 L_d(q_{k-1}, q_k) + F_d^+ along the exact solution; Lambda is the
+        continuous constraint multiplier. (The paper's Sec. 2.3 instead takes q_0, q_1 =
+        -/+ qdot dt / 2, which starts the discrete trajectory half a step early.)
+        """
+        sys = self.system
+        q, qdot = sys.project(as_vector("q", q, self.nq), as_vector("qdot", qdot, self.nq))
+        u = self._optional_input(u)
+        d = sys.lagrangian_derivatives(q, qdot)
+        F = sys.force_derivatives(q, qdot, u).F
+        p = d.L_v + (self.alpha - 0.5) * self.dt * (d.L_q + F - d.L_qv.T @ qdot)
+        if sys.nc:
+            _, Lam = sys.constrained_dynamics(q, qdot, u)
+            p = p + 0.5 * self.dt * sys.constraint_jacobian(q).T @ Lam
+        return q, p
+
+    def velocity(self, q, p, u=None) -> np.ndarray:
+        """qdot = P(q) L_vv^-1 (p - (alpha - 1/2) dt (L_q + F)) : (nq,).
+
+        P is the kinetic-metric projector onto the constraint's tangent space. This is the
+        exact inverse of `initial_state` for a constant mass matrix (all systems here), and
+        ignores p's component along Dh^T (the half constraint impulse the discrete momentum
+        carries, dt/2 Dh^T Lambda), which the dynamics ignore too. p / M is not the velocity:
+        for a load hanging at rest it is about dt g / 2 along the cable.
+        """
+        sys = self.system
+        q, p = as_vector("q", q, self.nq), as_vector("p", p, self.nq)
+        zero = np.zeros(self.nq)
+        L_vv = sys.lagrangian_derivatives(q, zero).L_vv
+        w = np.linalg.solve(L_vv, p)
+        if self.alpha != 0.5:
+            d = sys.lagrangian_derivatives(q, w)
+            F = sys.force_derivatives(q, w, self._optional_input(u)).F
+            w = np.linalg.solve(L_vv, p - (self.alpha - 0.5) * self.dt * (d.L_q + F))
+        return sys.tangent_projector(q, w) @ w
+
+    # -- hooks ------------------------------------------------------------------------------
+
+    def _step_impl(self, q, p, u) -> tuple[np.ndarray, np.ndarray]:
+        if self.uses_closed_form:
+            xs = self._compiled_rollout(np.concatenate([q, p]), u[None, :])
+            return xs[1, : self.nq], xs[1, self.nq :]
+        q1, _ = self._newton(q, p, u)
+        return q1, self._momentum(q, q1, u)
+
+    def _linearize_impl(self, q, p, u) -> tuple[np.ndarray, np.ndarray]:
+        if self.uses_closed_form:
+            As, Bs = self._linearize_trajectory_impl(np.concatenate([q, p])[None, :], u[None, :])
+            return As[0], Bs[0]
+        q1, lam = self._newton(q, p, u)
+        return self._implicit_linearization(q, q1, lam, u)
+
+    def _rollout_impl(self, x0: np.ndarray, us: np.ndarray) -> np.ndarray:
+        if self.uses_closed_form:
+            return self._compiled_rollout(x0, us)
+        return super()._rollout_impl(x0, us)
+
+    def _linearize_trajectory_impl(self, xs, us) -> tuple[np.ndarray, np.ndarray]:
+        if self.uses_closed_form:
+            return self.system.vi_linearize_trajectory(xs, us, self.dt, self.alpha)
+        return super()._linearize_trajectory_impl(xs, us)
+
+    def _compiled_rollout(self, x0: np.ndarray, us: np.ndarray) -> np.ndarray:
+        nq = self.nq
+        return self.system.vi_rollout(x0[:nq], x0[nq:], us, self.dt, self.alpha)
+
+    # -- the generic (Newton) path ----------------------------------------------------------
+
+    def _midpoint(self, q0, q1, u):
+        """Lagrangian and force derivatives at (q_alpha, v, u)."""
+        a, dt = self.alpha, self.dt
+        qa = (1.0 - a) * q0 + a * q1
+        v = (q1 - q0) / dt
+        sys = self.system
+        return sys.lagrangian_derivatives(qa, v), sys.force_derivatives(qa, v, u)
+
+    def _second_derivatives(self, d, f):
+        """D_iD_j L_d and D_i F_d^-/+ (eqs. 13-14 and their force counterparts)."""
+        a, dt = self.alpha, self.dt
+        b = 1.0 - a
+        qv, qvT = d.L_qv, d.L_qv.T
+        D11 = b * b * dt * d.L_qq - b * (qv + qvT) + d.L_vv / dt
+        D21 = a * b * dt * d.L_qq + b * qv - a * qvT - d.L_vv / dt  # d(D1 L_d)/dq_{k+1}
+        D12 = D21.T
+        D22 = a * a * dt * d.L_qq + a * (qv + qvT) + d.L_vv / dt
+        Fm_1 = b * b * dt * f.F_q - b * f.F_v
+        Fm_2 = a * b * dt * f.F_q + b * f.F_v
+        Fp_1 = a * b * dt * f.F_q - a * f.F_v
+        Fp_2 = a * a * dt * f.F_q + a * f.F_v
+        return D11, D21, D12, D22, Fm_1, Fm_2, Fp_1, Fp_2
+
+    def _newton(self, q0, p0, u) -> tuple[np.ndarray, np.ndarray]:
+        """Solve eq. 27 for (q_{k+1}, lambda_k) by Newton iterations (Algorithm 1, eq. 29)."""
+        sys, a, dt = self.system, self.alpha, self.dt
+        nq, nc = sys.nq, sys.nc
+        H0 = sys.constraint_jacobian(q0)
+        L_vv0 = sys.lagrangian_derivatives(q0, np.zeros(nq)).L_vv
+        q1 = q0 + dt * np.linalg.solve(L_vv0, p0)
+        lam = np.zeros(nc)
+        K = np.zeros((nq + nc, nq + nc))
+        residual = np.inf
+        for _ in range(self.max_iter):
+            d, f = self._midpoint(q0, q1, u)
+            G1 = p0 + (1.0 - a) * dt * (d.L_q + f.F) - d.L_v - H0.T @ lam
+            G2 = sys.constraint(q1)
+            res = np.concatenate([G1, G2])
+            residual = float(np.max(np.abs(res))) if res.size else 0.0
+            if not np.isfinite(residual):
+                break
+            if residual <= self.tol:
+                return q1, lam
+            _, D21, _, _, _, Fm_2, _, _ = self._second_derivatives(d, f)
+            K[:nq, :nq] = D21 + Fm_2
+            K[:nq, nq:] = -H0.T
+            K[nq:, :nq] = sys.constraint_jacobian(q1)
+            try:
+                dz = np.linalg.solve(K, -res)
+            except np.linalg.LinAlgError:
+                break
+            q1 = q1 + dz[:nq]
+            lam = lam + dz[nq:]
+            if np.max(np.abs(dz[:nq])) <= 1e-14 * (1.0 + np.max(np.abs(q1))):
+                return q1, lam
+        raise NewtonConvergenceError(
+            f"Newton's method did not converge in {self.max_iter} iterations "
+            f"(residual {residual:.3e} > tol {self.tol:.1e}); reduce dt or raise max_iter"
+        )
+
+    def _momentum(self, q0, q1, u) -> np.ndarray:
+        """p_{k+1} = D2 L_d(q_k, q_{k+1}) + F_d^+ (eq. 21)."""
+        a, dt = self.alpha, self.dt
+        d, f = self._midpoint(q0, q1, u)
+        return a * dt * (d.L_q + f.F) + d.L_v
+
+    def _implicit_linearization(self, q0, q1, lam, u) -> tuple[np.ndarray, np.ndarray]:
+        """A, B by implicit differentiation of eq. 27 in (q_{k+1}, lambda_k), then eq. 21."""
+        sys, a, dt = self.system, self.alpha, self.dt
+        nq, nc, nu = sys.nq, sys.nc, sys.nu
+        d, f = self._midpoint(q0, q1, u)
+        D11, D21, D12, D22, Fm_1, Fm_2, Fp_1, Fp_2 = self._second_derivatives(d, f)
+        H0 = sys.constraint_jacobian(q0)
+        K = np.zeros((nq + nc, nq + nc))
+        K[:nq, :nq] = D21 + Fm_2
+        K[:nq, nq:] = -H0.T
+        K[nq:, :nq] = sys.constraint_jacobian(q1)
+        # right-hand sides: derivatives of the residual w.r.t. q_k, p_k, u_k
+        G_q = D11 + Fm_1
+        if nc:
+            G_q = G_q - np.einsum("k,kij->ij", lam, sys.constraint_hessian(q0))
+        rhs = np.zeros((nq + nc, 2 * nq + nu))
+        rhs[:nq, :nq] = G_q
+        rhs[:nq, nq : 2 * nq] = np.eye(nq)
+        rhs[:nq, 2 * nq :] = (1.0 - a) * dt * f.F_u
+        dz = -np.linalg.solve(K, rhs)
+        dq1 = dz[:nq]  # (nq, 2 nq + nu): d q_{k+1} / d(q_k, p_k, u_k)
+        dp1 = (D22 + Fp_2) @ dq1
+        dp1[:, :nq] += D12 + Fp_1
+        dp1[:, 2 * nq :] += a * dt * f.F_u
+        A = np.vstack([dq1[:, : 2 * nq], dp1[:, : 2 * nq]])
+        B = np.vstack([dq1[:, 2 * nq :], dp1[:, 2 * nq :]])
+        return A, B
