@@ -109,23 +109,24 @@ class MidpointVI(Discretization):
         return q, p
 
     def velocity(self, q, p, u=None) -> np.ndarray:
-        """qdot = P(q) L_vv^-1 (p - (alpha - 1/2) dt (L_q + F)) : (nq,).
+        """qdot = P(q) L_vv^-1 (p - L_v(q, 0) - (alpha - 1/2) dt (L_q + F)) : (nq,).
 
-        P is the kinetic-metric projector onto the constraint's tangent space. This is the
-        exact inverse of `initial_state` for a constant mass matrix (all systems here), and
-        ignores p's component along Dh^T (the half constraint impulse the discrete momentum
-        carries, dt/2 Dh^T Lambda), which the dynamics ignore too. p / M is not the velocity:
-        for a load hanging at rest it is about dt g / 2 along the cable.
+        P is the kinetic-metric projector onto the constraint's tangent space. This inverts
+        `initial_state` exactly for Lagrangians with T = 1/2 v^T M v + a(q) . v and constant
+        M (all systems here), and to O(dt^2) otherwise. It ignores p's component along Dh^T
+        (the half constraint impulse dt/2 Dh^T Lambda that the discrete momentum carries),
+        which the dynamics ignore too. p / M is not the velocity: for a load hanging at rest
+        it is dt g / 2 (about 0.5 m/s at dt = 0.1 s) along the cable.
         """
         sys = self.system
         q, p = as_vector("q", q, self.nq), as_vector("p", p, self.nq)
-        zero = np.zeros(self.nq)
-        L_vv = sys.lagrangian_derivatives(q, zero).L_vv
-        w = np.linalg.solve(L_vv, p)
+        rest = sys.lagrangian_derivatives(q, np.zeros(self.nq))
+        w = np.linalg.solve(rest.L_vv, p - rest.L_v)
         if self.alpha != 0.5:
             d = sys.lagrangian_derivatives(q, w)
             F = sys.force_derivatives(q, w, self._optional_input(u)).F
-            w = np.linalg.solve(L_vv, p - (self.alpha - 0.5) * self.dt * (d.L_q + F))
+            correction = (self.alpha - 0.5) * self.dt * (d.L_q + F - d.L_qv.T @ w)
+            w = np.linalg.solve(rest.L_vv, p - rest.L_v - correction)
         return sys.tangent_projector(q, w) @ w
 
     # -- hooks ------------------------------------------------------------------------------

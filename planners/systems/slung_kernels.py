@@ -22,6 +22,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+# Every denominator below is a validated positive parameter (M, m, dt) or is checked before
+# the division, so numpy's error model (no zero-division checks, 2x faster here) is safe.
+kernel = njit(cache=True, error_model="numpy")
+
 STATUS_OK = 0
 STATUS_NO_REAL_ROOT = 1  # the cable length cannot be met this step (motion too violent for dt)
 STATUS_WRONG_BRANCH = 2  # the free motion turned the cable by more than 90 degrees in one step
@@ -38,102 +42,107 @@ STATUS_MESSAGES = {
 }
 
 
-@njit(cache=True)
+@kernel
 def vi_step(q, p, u, dt, alpha, M, m, L, g, q1, p1):
-    """One constrained midpoint step; writes q1, p1 : (6,). Returns (status, lambda_k)."""
+    """One constrained midpoint step; writes q1, p1 : (6,). Returns (status, lambda_k).
+
+    Scalar code on purpose: no temporary arrays, so a rollout allocates nothing per step.
+    """
     w = (1.0 - alpha) * dt
-    vv = np.empty(3)
-    vl = np.empty(3)
-    d = np.empty(3)
-    df = np.empty(3)
-    for i in range(3):
-        vv[i] = (p[i] + w * u[i]) / M
-        vl[i] = p[3 + i] / m
-    vv[2] += w * g
-    vl[2] += w * g
-    dd = 0.0
-    ddf = 0.0
-    dfdf = 0.0
-    for i in range(3):
-        d[i] = q[i] - q[3 + i]
-        df[i] = d[i] + dt * (vv[i] - vl[i])
-        dd += d[i] * d[i]
-        ddf += d[i] * df[i]
-        dfdf += df[i] * df[i]
+    # free half-step velocities (before the constraint impulse)
+    vv0 = (p[0] + w * u[0]) / M
+    vv1 = (p[1] + w * u[1]) / M
+    vv2 = (p[2] + w * u[2]) / M + w * g
+    vl0 = p[3] / m
+    vl1 = p[4] / m
+    vl2 = p[5] / m + w * g
+    d0 = q[0] - q[3]
+    d1 = q[1] - q[4]
+    d2 = q[2] - q[5]
+    f0 = d0 + dt * (vv0 - vl0)
+    f1 = d1 + dt * (vv1 - vl1)
+    f2 = d2 + dt * (vv2 - vl2)
+    dd = d0 * d0 + d1 * d1 + d2 * d2
+    ddf = d0 * f0 + d1 * f1 + d2 * f2
     if dd == 0.0:
         return STATUS_DEGENERATE, 0.0
-    e = dfdf - L * L
+    e = f0 * f0 + f1 * f1 + f2 * f2 - L * L
     disc = ddf * ddf - dd * e
     if disc < 0.0:
         return STATUS_NO_REAL_ROOT, 0.0
     den = ddf + np.sqrt(disc)
     if den <= 0.0:
         return STATUS_WRONG_BRANCH, 0.0
-    mu = e / den
+    mu = e / den  # the small root of dd mu^2 - 2 ddf mu + e = 0
     lam = mu / (2.0 * dt * (1.0 / M + 1.0 / m))
-    for i in range(3):
-        vv[i] -= 2.0 * lam * d[i] / M
-        vl[i] += 2.0 * lam * d[i] / m
-        q1[i] = q[i] + dt * vv[i]
-        q1[3 + i] = q[3 + i] + dt * vl[i]
-        p1[i] = M * vv[i] + alpha * dt * u[i]
-        p1[3 + i] = m * vl[i]
-    p1[2] += alpha * dt * M * g
-    p1[5] += alpha * dt * m * g
+    cv = 2.0 * lam / M
+    cl = 2.0 * lam / m
+    vv0 -= cv * d0
+    vv1 -= cv * d1
+    vv2 -= cv * d2
+    vl0 += cl * d0
+    vl1 += cl * d1
+    vl2 += cl * d2
+    q1[0] = q[0] + dt * vv0
+    q1[1] = q[1] + dt * vv1
+    q1[2] = q[2] + dt * vv2
+    q1[3] = q[3] + dt * vl0
+    q1[4] = q[4] + dt * vl1
+    q1[5] = q[5] + dt * vl2
+    a = alpha * dt
+    p1[0] = M * vv0 + a * u[0]
+    p1[1] = M * vv1 + a * u[1]
+    p1[2] = M * vv2 + a * (u[2] + M * g)
+    p1[3] = m * vl0
+    p1[4] = m * vl1
+    p1[5] = m * vl2 + a * m * g
     return STATUS_OK, lam
 
 
-@njit(cache=True)
-def vi_linearize_at(q, q1, lam, dt, alpha, M, m, A, B):
+@kernel
+def vi_linearize_at(q, q1, lam, dt, alpha, M, m, A, B, Qp):
     """Structured linearization of the constrained step (q_k, p_k, u_k) -> (q_{k+1}, p_{k+1}).
 
     Implicit differentiation of [DEL residual; h(q_{k+1})] = 0 in (q_{k+1}, lambda_k):
     dq_{k+1}/dp_k = dt M^-1 P with the oblique projector P = I - Dh_k^T Dh_{k+1} M^-1 / s,
     s = Dh_{k+1} M^-1 Dh_k^T; dq_{k+1}/dq_k = (dq_{k+1}/dp_k)(M/dt - lambda D^2h);
     dq_{k+1}/du_k = (1 - alpha) dt (dq_{k+1}/dp_k) G; and p_{k+1} = M (q_{k+1} - q_k)/dt +
-    alpha dt f differentiated explicitly (eqs. 40-42). Writes A : (12, 12), B : (12, 3).
+    alpha dt f differentiated explicitly (eqs. 40-42). Writes A : (12, 12), B : (12, 3);
+    Qp : (6, 6) is scratch. With Dh = 2 [d, -d], Dh_k^T Dh_{k+1} is 4 [[D, -D], [-D, D]] with
+    D = d_k d_{k+1}^T, and s = 4 (1/M + 1/m) d_{k+1} . d_k.
     """
-    inv = np.empty(6)
-    mass = np.empty(6)
-    hk = np.empty(6)
-    h1 = np.empty(6)
-    for i in range(3):
-        inv[i] = 1.0 / M
-        inv[3 + i] = 1.0 / m
-        mass[i] = M
-        mass[3 + i] = m
-        dk = q[i] - q[3 + i]
-        d1 = q1[i] - q1[3 + i]
-        hk[i] = 2.0 * dk
-        hk[3 + i] = -2.0 * dk
-        h1[i] = 2.0 * d1
-        h1[3 + i] = -2.0 * d1
     s = 0.0
-    for j in range(6):
-        s += h1[j] * inv[j] * hk[j]
+    for i in range(3):
+        s += (q1[i] - q1[3 + i]) * (q[i] - q[3 + i])
+    s *= 4.0 * (1.0 / M + 1.0 / m)
     if not (abs(s) > 1e-300):
         return STATUS_SINGULAR
-    Qp = np.empty((6, 6))
     for i in range(6):
+        inv_i = 1.0 / M if i < 3 else 1.0 / m
+        hk_i = 2.0 * (q[i % 3] - q[3 + i % 3]) * (1.0 if i < 3 else -1.0)
         for j in range(6):
-            Qp[i, j] = dt * inv[i] * ((1.0 if i == j else 0.0) - hk[i] * h1[j] * inv[j] / s)
+            inv_j = 1.0 / M if j < 3 else 1.0 / m
+            h1_j = 2.0 * (q1[j % 3] - q1[3 + j % 3]) * (1.0 if j < 3 else -1.0)
+            Qp[i, j] = dt * inv_i * ((1.0 if i == j else 0.0) - hk_i * h1_j * inv_j / s)
     for i in range(6):
+        mass_i = M if i < 3 else m
         for j in range(6):
+            mass_j = M if j < 3 else m
             # column j of D^2h / 2 = [[I, -I], [-I, I]]
             jj = j + 3 if j < 3 else j - 3
-            qq = Qp[i, j] * mass[j] / dt - 2.0 * lam * (Qp[i, j] - Qp[i, jj])
+            qq = Qp[i, j] * mass_j / dt - 2.0 * lam * (Qp[i, j] - Qp[i, jj])
             A[i, j] = qq
             A[i, 6 + j] = Qp[i, j]
-            A[6 + i, j] = mass[i] / dt * (qq - (1.0 if i == j else 0.0))
-            A[6 + i, 6 + j] = mass[i] / dt * Qp[i, j]
+            A[6 + i, j] = mass_i / dt * (qq - (1.0 if i == j else 0.0))
+            A[6 + i, 6 + j] = mass_i / dt * Qp[i, j]
         for j in range(3):
             qu = (1.0 - alpha) * dt * Qp[i, j]
             B[i, j] = qu
-            B[6 + i, j] = mass[i] / dt * qu + (alpha * dt if i == j else 0.0)
+            B[6 + i, j] = mass_i / dt * qu + (alpha * dt if i == j else 0.0)
     return STATUS_OK
 
 
-@njit(cache=True)
+@kernel
 def vi_rollout(q0, p0, us, dt, alpha, M, m, L, g):
     """Propagate N steps from (q0, p0) under us : (N, 3).
 
@@ -154,7 +163,7 @@ def vi_rollout(q0, p0, us, dt, alpha, M, m, L, g):
     return xs, lams, STATUS_OK, -1
 
 
-@njit(cache=True)
+@kernel
 def vi_linearize_trajectory(xs, us, dt, alpha, M, m, L, g):
     """(A_k, B_k) at every knot of xs : (N+1, 12) under us : (N, 3).
 
@@ -165,16 +174,17 @@ def vi_linearize_trajectory(xs, us, dt, alpha, M, m, L, g):
     Bs = np.zeros((n, 12, 3))
     q1 = np.empty(6)
     p1 = np.empty(6)
+    Qp = np.empty((6, 6))
     for k in range(n):
         status, lam = vi_step(xs[k, :6], xs[k, 6:], us[k], dt, alpha, M, m, L, g, q1, p1)
         if status == STATUS_OK:
-            status = vi_linearize_at(xs[k, :6], q1, lam, dt, alpha, M, m, As[k], Bs[k])
+            status = vi_linearize_at(xs[k, :6], q1, lam, dt, alpha, M, m, As[k], Bs[k], Qp)
         if status != STATUS_OK:
             return As, Bs, status, k
     return As, Bs, STATUS_OK, -1
 
 
-@njit(cache=True)
+@kernel
 def constrained_acceleration(q, v, u, M, m, g, a):
     """Continuous dynamics with the cable force found at acceleration level.
 
@@ -203,11 +213,13 @@ def constrained_acceleration(q, v, u, M, m, g, a):
     return STATUS_OK, lam
 
 
-@njit(cache=True)
-def acceleration_jacobians(q, v, u, M, m, g, a_q, a_v, a_u):
-    """Jacobians of `constrained_acceleration`: a_q, a_v : (6, 6), a_u : (6, 3)."""
-    d = np.empty(3)
-    dv = np.empty(3)
+@kernel
+def acceleration_jacobians(q, v, u, M, m, g, a_q, a_v, a_u, work):
+    """Jacobians of `constrained_acceleration`: a_q, a_v : (6, 6), a_u : (6, 3).
+
+    work : (5, 3) is scratch (so a trajectory's linearization allocates it once).
+    """
+    d, dv, g_d, g_dv, g_u = work[0], work[1], work[2], work[3], work[4]
     dd = 0.0
     du = 0.0
     dvdv = 0.0
@@ -223,9 +235,6 @@ def acceleration_jacobians(q, v, u, M, m, g, a_q, a_v, a_u):
     num = du / M + dvdv
     lam = num / den
     # gradients of Lambda with respect to d, ddot and u
-    g_d = np.empty(3)
-    g_dv = np.empty(3)
-    g_u = np.empty(3)
     for i in range(3):
         g_d[i] = u[i] / (M * den) - num * 4.0 * (1.0 / M + 1.0 / m) * d[i] / (den * den)
         g_dv[i] = 2.0 * dv[i] / den
@@ -250,7 +259,7 @@ def acceleration_jacobians(q, v, u, M, m, g, a_q, a_v, a_u):
     return STATUS_OK
 
 
-@njit(cache=True)
+@kernel
 def euler_rollout(q0, v0, us, dt, M, m, g):
     """Explicit Euler on x = [q, qdot] : (12,). Returns (xs : (N+1, 12), status, knot or -1)."""
     n = us.shape[0]
@@ -268,13 +277,13 @@ def euler_rollout(q0, v0, us, dt, M, m, g):
     return xs, STATUS_OK, -1
 
 
-@njit(cache=True)
-def euler_linearize_at(q, v, u, dt, M, m, g, A, B):
-    """A = I + dt f_x, B = dt f_u of the Euler step at one knot; A : (12, 12), B : (12, 3)."""
-    a_q = np.empty((6, 6))
-    a_v = np.empty((6, 6))
-    a_u = np.empty((6, 3))
-    status = acceleration_jacobians(q, v, u, M, m, g, a_q, a_v, a_u)
+@kernel
+def euler_linearize_at(q, v, u, dt, M, m, g, A, B, a_q, a_v, a_u, work):
+    """A = I + dt f_x, B = dt f_u of the Euler step at one knot; A : (12, 12), B : (12, 3).
+
+    a_q, a_v : (6, 6), a_u : (6, 3) and work : (5, 3) are scratch.
+    """
+    status = acceleration_jacobians(q, v, u, M, m, g, a_q, a_v, a_u, work)
     if status != STATUS_OK:
         return status
     A[:, :] = 0.0
@@ -291,14 +300,20 @@ def euler_linearize_at(q, v, u, dt, M, m, g, A, B):
     return STATUS_OK
 
 
-@njit(cache=True)
+@kernel
 def euler_linearize_trajectory(xs, us, dt, M, m, g):
     """Euler (A_k, B_k) at every knot. Returns (As, Bs, status, failing knot or -1)."""
     n = us.shape[0]
     As = np.empty((n, 12, 12))
     Bs = np.empty((n, 12, 3))
+    a_q = np.empty((6, 6))
+    a_v = np.empty((6, 6))
+    a_u = np.empty((6, 3))
+    work = np.empty((5, 3))
     for k in range(n):
-        status = euler_linearize_at(xs[k, :6], xs[k, 6:], us[k], dt, M, m, g, As[k], Bs[k])
+        status = euler_linearize_at(
+            xs[k, :6], xs[k, 6:], us[k], dt, M, m, g, As[k], Bs[k], a_q, a_v, a_u, work
+        )
         if status != STATUS_OK:
             return As, Bs, status, k
     return As, Bs, STATUS_OK, -1

@@ -95,7 +95,7 @@ class SlungLoadPointMass(ConstantMassSystem):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         a_q, a_v, a_u = np.empty((6, 6)), np.empty((6, 6)), np.empty((6, 3))
         status = kern.acceleration_jacobians(
-            _c(q), _c(v), _c(u), *self._euler_params, a_q, a_v, a_u
+            _c(q), _c(v), _c(u), *self._euler_params, a_q, a_v, a_u, np.empty((5, 3))
         )
         _raise_on_bad_point(status)
         return a_q, a_v, a_u
