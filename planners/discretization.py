@@ -101,6 +101,26 @@ class Discretization(ABC):
         xs = as_array("xs", xs[:n], (n, self.nx))
         return self._linearize_trajectory_impl(xs, us)
 
+    def rollout_feedback(self, x0, xs_ref, us_ref, k, K) -> tuple[np.ndarray, np.ndarray]:
+        """Closed-loop rollout u_t = us_ref[t] + k[t] + K[t] (x_t - xs_ref[t]) (eq. 54).
+
+        x0 : (nx,), xs_ref : (N+1, nx), us_ref : (N, nu), k : (N, nu), K : (N, nu, nx).
+        Returns (xs : (N+1, nx), us : (N, nu)); raises IntegrationError on a failed step.
+        """
+        nq = self.nq
+        n = us_ref.shape[0]
+        xs = np.empty((n + 1, self.nx))
+        us = np.empty((n, self.nu))
+        xs[0] = x0
+        for t in range(n):
+            us[t] = us_ref[t] + k[t] + K[t] @ (xs[t] - xs_ref[t])
+            try:
+                q, s = self._step_impl(xs[t, :nq], xs[t, nq:], us[t])
+            except IntegrationError as err:
+                raise IntegrationError(err.reason, knot=t) from err
+            xs[t + 1, :nq], xs[t + 1, nq:] = q, s
+        return xs, us
+
     @abstractmethod
     def initial_state(self, q, qdot, u=None) -> tuple[np.ndarray, np.ndarray]:
         """Discrete state (q_0, s_0) consistent with a continuous position and velocity.
@@ -113,6 +133,23 @@ class Discretization(ABC):
     @abstractmethod
     def velocity(self, q, s, u=None) -> np.ndarray:
         """qdot : (nq,), the velocity that the discrete state (q, s) stands for."""
+
+    def velocity_trajectory(self, xs, u=None, jacobian: bool = True):
+        """Velocities at every knot and, if asked, their Jacobians in x.
+
+        xs : (K, nx); u : (nu,) the input used by `velocity` (zero if None).
+        Returns (vs : (K, nq), J : (K, nq, nx) or None). This generic version calls
+        `velocity` per knot and differentiates it centrally; subclasses override it exactly.
+        """
+        from planners.numdiff import central_jacobian
+
+        nq = self.nq
+        xs = np.asarray(xs, dtype=np.float64)
+        vs = np.array([self.velocity(x[:nq], x[nq:], u) for x in xs])
+        if not jacobian:
+            return vs, None
+        J = np.array([central_jacobian(lambda y: self.velocity(y[:nq], y[nq:], u), x) for x in xs])
+        return vs, J
 
     # -- hooks ------------------------------------------------------------------------------
 

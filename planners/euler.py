@@ -36,6 +36,16 @@ class EulerDiscretization(Discretization):
         """The velocity is part of the state: returns a copy of qdot."""
         return as_vector("qdot", qdot, self.nq).copy()
 
+    def velocity_trajectory(self, xs, u=None, jacobian: bool = True):
+        """Velocities xs[:, nq:] and their constant Jacobian [0, I]."""
+        xs = np.asarray(xs, dtype=np.float64)
+        vs = xs[:, self.nq :].copy()
+        if not jacobian:
+            return vs, None
+        J = np.zeros((xs.shape[0], self.nq, self.nx))
+        J[:, :, self.nq :] = np.eye(self.nq)
+        return vs, J
+
     def _step_impl(self, q, v, u) -> tuple[np.ndarray, np.ndarray]:
         a = self.system.acceleration(q, v, u)
         return q + self.dt * v, v + self.dt * a

@@ -129,6 +129,20 @@ class MidpointVI(Discretization):
             w = np.linalg.solve(rest.L_vv, p - rest.L_v - correction)
         return sys.tangent_projector(q, w) @ w
 
+    def velocity_trajectory(self, xs, u=None, jacobian: bool = True):
+        """`velocity` at every knot, compiled with its exact Jacobian for the slung model."""
+        if self.uses_closed_form and hasattr(self.system, "vi_velocity_trajectory"):
+            sys = self.system
+            zero = np.zeros(sys.nq)
+            offset = np.zeros(sys.nq)
+            if self.alpha != 0.5:
+                d = sys.lagrangian_derivatives(zero, zero)
+                F = sys.force_derivatives(zero, zero, self._optional_input(u)).F
+                offset = (self.alpha - 0.5) * self.dt * (d.L_q + F)
+            vs, J = sys.vi_velocity_trajectory(xs, offset)
+            return vs, (J if jacobian else None)
+        return super().velocity_trajectory(xs, u, jacobian)
+
     # -- hooks ------------------------------------------------------------------------------
 
     def _step_impl(self, q, p, u) -> tuple[np.ndarray, np.ndarray]:

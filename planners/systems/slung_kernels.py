@@ -317,3 +317,49 @@ def euler_linearize_trajectory(xs, us, dt, M, m, g):
         if status != STATUS_OK:
             return As, Bs, status, k
     return As, Bs, STATUS_OK, -1
+
+
+@kernel
+def vi_velocity_trajectory(xs, offset, M, m, vs, J):
+    """Velocity qdot = P(q) M^-1 (p - offset) at every knot, and its Jacobian in x = [q, p].
+
+    P is the mass-weighted projector onto the cable's tangent space: with w = M^-1 (p - offset),
+    d = x_v - x_l and c = d.(w_v - w_l) / ((1/M + 1/m) |d|^2), qdot_v = w_v - c d / M and
+    qdot_l = w_l + c d / m. xs : (K, 12); offset : (6,); writes vs : (K, 6), J : (K, 6, 12).
+    Returns (status, failing knot or -1).
+    """
+    mu = 1.0 / M + 1.0 / m
+    d = np.empty(3)
+    dw = np.empty(3)
+    c_d = np.empty(3)
+    c_w = np.empty(3)
+    for t in range(xs.shape[0]):
+        dd = 0.0
+        ddw = 0.0
+        for i in range(3):
+            d[i] = xs[t, i] - xs[t, 3 + i]
+            dw[i] = (xs[t, 6 + i] - offset[i]) / M - (xs[t, 9 + i] - offset[3 + i]) / m
+            dd += d[i] * d[i]
+            ddw += d[i] * dw[i]
+        if dd == 0.0:
+            return STATUS_DEGENERATE, t
+        c = ddw / (mu * dd)
+        for i in range(3):
+            c_d[i] = dw[i] / (mu * dd) - 2.0 * c * d[i] / dd
+            c_w[i] = d[i] / (mu * dd)
+        for i in range(3):
+            vs[t, i] = (xs[t, 6 + i] - offset[i]) / M - c * d[i] / M
+            vs[t, 3 + i] = (xs[t, 9 + i] - offset[3 + i]) / m + c * d[i] / m
+            for j in range(3):
+                eye = 1.0 if i == j else 0.0
+                g = c * eye + d[i] * c_d[j]  # d(c d_i) / d d_j
+                J[t, i, j] = -g / M
+                J[t, i, 3 + j] = g / M
+                J[t, 3 + i, j] = g / m
+                J[t, 3 + i, 3 + j] = -g / m
+                # d(c d_i)/dp_v,j = d_i c_w_j / M and d/dp_l,j = -d_i c_w_j / m
+                J[t, i, 6 + j] = eye / M - d[i] * c_w[j] / (M * M)
+                J[t, i, 9 + j] = d[i] * c_w[j] / (M * m)
+                J[t, 3 + i, 6 + j] = d[i] * c_w[j] / (m * M)
+                J[t, 3 + i, 9 + j] = eye / m - d[i] * c_w[j] / (m * m)
+    return STATUS_OK, -1

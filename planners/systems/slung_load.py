@@ -137,6 +137,15 @@ class SlungLoadPointMass(ConstantMassSystem):
         _raise_on_status(status, k)
         return As, Bs
 
+    def vi_velocity_trajectory(self, xs, offset) -> tuple[np.ndarray, np.ndarray]:
+        """Velocities (K, 6) and their Jacobians (K, 6, 12) of VI states xs : (K, 12)."""
+        xs = _c(xs)
+        vs = np.empty((xs.shape[0], 6))
+        J = np.empty((xs.shape[0], 6, 12))
+        status, k = kern.vi_velocity_trajectory(xs, _c(offset), *self._params[:2], vs, J)
+        _raise_on_status(status, k)
+        return vs, J
+
     def euler_rollout(self, q0, v0, us, dt: float) -> np.ndarray:
         """Explicit-Euler rollout: xs : (N+1, 12), x = [q, qdot]."""
         xs, status, k = kern.euler_rollout(_c(q0), _c(v0), _c(us), dt, *self._euler_params)

@@ -1,0 +1,305 @@
+"""The DDP solver: LQR optimality, monotone cost, Armijo, stopping rules, cost derivatives."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planners.cost import TrackingCost, TrackingWeights
+from planners.ddp import DDP, CostDerivatives, DDPSettings
+from planners.errors import IntegrationError
+from planners.euler import EulerDiscretization
+from planners.numdiff import central_jacobian
+from planners.systems import SlungLoadPointMass
+from planners.variational import MidpointVI
+
+SLUNG = SlungLoadPointMass()
+
+
+class LinearModel:
+    """x_{k+1} = A x_k + B u_k (+ c), the same matrices at every knot."""
+
+    def __init__(self, A, B, c=None):
+        self.A, self.B = np.asarray(A, float), np.asarray(B, float)
+        self.nx, self.nu = self.B.shape
+        self.c = np.zeros(self.nx) if c is None else np.asarray(c, float)
+
+    def rollout(self, x0, us):
+        xs = [np.asarray(x0, float)]
+        for u in us:
+            xs.append(self.A @ xs[-1] + self.B @ u + self.c)
+        return np.array(xs)
+
+    def linearize_trajectory(self, xs, us):
+        n = len(us)
+        return np.tile(self.A, (n, 1, 1)), np.tile(self.B, (n, 1, 1))
+
+
+class QuadraticCost:
+    """sum_k 1/2 [x;u]' [[Q, N'], [N, R]] [x;u] + q'x + r'u, terminal 1/2 x'Qf x + qf'x."""
+
+    def __init__(self, Q, R, Nxu, q, r, Qf, qf):
+        self.Q, self.R, self.N, self.q, self.r, self.Qf, self.qf = Q, R, Nxu, q, r, Qf, qf
+
+    def total(self, xs, us):
+        run = sum(
+            0.5 * x @ self.Q @ x + 0.5 * u @ self.R @ u + u @ self.N @ x + self.q @ x + self.r @ u
+            for x, u in zip(xs[:-1], us, strict=True)
+        )
+        return float(run + 0.5 * xs[-1] @ self.Qf @ xs[-1] + self.qf @ xs[-1])
+
+    def derivatives(self, xs, us):
+        n = len(us)
+        lx = np.vstack([xs[:-1] @ self.Q + us @ self.N + self.q, xs[-1] @ self.Qf + self.qf])
+        lu = us @ self.R + xs[:-1] @ self.N.T + self.r
+        lxx = np.concatenate([np.tile(self.Q, (n, 1, 1)), self.Qf[None]])
+        return CostDerivatives(lx, lu, lxx, np.tile(self.R, (n, 1, 1)), np.tile(self.N, (n, 1, 1)))
+
+
+def dense_lqr(model, cost, x0, n):
+    """The optimal controls by one dense least-squares solve: x = Phi x0 + Gamma U + offsets."""
+    nx, nu = model.nx, model.nu
+    Phi = np.zeros(((n + 1) * nx, nx))
+    Gam = np.zeros(((n + 1) * nx, n * nu))
+    off = np.zeros((n + 1) * nx)
+    Phi[:nx] = np.eye(nx)
+    for k in range(n):
+        rows, prev = slice((k + 1) * nx, (k + 2) * nx), slice(k * nx, (k + 1) * nx)
+        Phi[rows] = model.A @ Phi[prev]
+        Gam[rows] = model.A @ Gam[prev]
+        Gam[rows, k * nu : (k + 1) * nu] += model.B
+        off[rows] = model.A @ off[prev] + model.c
+    Qbig = np.zeros(((n + 1) * nx, (n + 1) * nx))
+    qbig = np.zeros((n + 1) * nx)
+    for k in range(n):
+        Qbig[k * nx : (k + 1) * nx, k * nx : (k + 1) * nx] = cost.Q
+        qbig[k * nx : (k + 1) * nx] = cost.q
+    Qbig[n * nx :, n * nx :] = cost.Qf
+    qbig[n * nx :] = cost.qf
+    Rbig = np.kron(np.eye(n), cost.R)
+    Nbig = np.zeros((n * nu, (n + 1) * nx))
+    for k in range(n):
+        Nbig[k * nu : (k + 1) * nu, k * nx : (k + 1) * nx] = cost.N
+    xa = Phi @ x0 + off
+    H = Gam.T @ Qbig @ Gam + Rbig + Nbig @ Gam + Gam.T @ Nbig.T
+    g = Gam.T @ (Qbig @ xa + qbig) + Nbig @ xa + np.tile(cost.r, n)
+    return np.linalg.solve(H, -g).reshape(n, nu)
+
+
+def random_lq_problem(rng, nx=4, nu=2):
+    A = np.eye(nx) + 0.1 * rng.normal(size=(nx, nx))
+    B = 0.1 * rng.normal(size=(nx, nu))
+    M = rng.normal(size=(nx + nu, nx + nu))
+    W = M @ M.T + 0.5 * np.eye(nx + nu)  # jointly positive definite [x; u] weight
+    Qf = np.eye(nx) * 2.0
+    cost = QuadraticCost(
+        W[:nx, :nx],
+        W[nx:, nx:],
+        W[nx:, :nx],
+        rng.normal(size=nx),
+        rng.normal(size=nu),
+        Qf,
+        rng.normal(size=nx),
+    )
+    return LinearModel(A, B, c=0.05 * rng.normal(size=nx)), cost
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_one_iteration_lands_on_the_lqr_solution(seed):
+    rng = np.random.default_rng(seed)
+    model, cost = random_lq_problem(rng)
+    n = 30
+    x0 = rng.normal(size=model.nx)
+    us0 = rng.normal(size=(n, model.nu))
+    result = DDP(model, cost, DDPSettings(max_iterations=1)).solve(x0, us0)
+    u_star = dense_lqr(model, cost, x0, n)
+    assert result.iterations == 1 and result.steps == [1.0]
+    np.testing.assert_allclose(result.us, u_star, rtol=0, atol=1e-8 * (1 + np.abs(u_star).max()))
+    # on an LQ problem the quadratic model is exact: actual decrease = model decrease
+    assert result.surprise[0] == pytest.approx(1.0, abs=1e-8)
+    # and a second iteration finds nothing left to gain
+    again = DDP(model, cost, DDPSettings(max_iterations=3)).solve(x0, result.us)
+    assert again.stop_reason == "expected_decrease" and again.iterations == 1
+
+
+def test_lqr_on_the_euler_mass_spring_tracking_cost():
+    # The eq. 67 cost on an Euler model is linear-quadratic: one iteration is optimal.
+    from planners.systems import MassSpring
+
+    model = EulerDiscretization(MassSpring(), 0.05)
+    n = 80
+    t = 0.05 * np.arange(n + 1)
+    cost = TrackingCost(
+        model,
+        TrackingWeights(position=(4.0,), velocity=(0.5,), control=(0.2,), terminal=(10.0,)),
+        q_ref=np.sin(t)[:, None],
+        v_ref=np.cos(t)[:, None],
+        u_ref=np.zeros(1),
+    )
+    x0 = np.array([0.3, 0.0])
+    one = DDP(model, cost, DDPSettings(max_iterations=1)).solve(x0, np.zeros((n, 1)))
+    many = DDP(model, cost, DDPSettings(max_iterations=10)).solve(x0, one.us)
+    np.testing.assert_allclose(one.us, many.us, atol=1e-9)
+    assert many.iterations == 1 and many.stop_reason == "expected_decrease"
+
+
+def hover_problem(model, swing=3.0, kick=3.05, n=120, weights=None):
+    qh = SLUNG.hanging_configuration([0.0, 0.0, -34.0])
+    q = qh.copy()
+    q[3] += swing
+    x0 = np.concatenate(model.initial_state(q, np.array([0, 0, 0, kick, 0, 0.0]), SLUNG.trim_force))
+    cost = TrackingCost(
+        model,
+        weights or TrackingWeights.paper(),
+        np.tile(qh, (n + 1, 1)),
+        np.zeros((n + 1, 6)),
+        SLUNG.trim_force,
+    )
+    return x0, cost, np.tile(SLUNG.trim_force, (n, 1))
+
+
+@pytest.mark.parametrize("line_search", ["open_loop", "closed_loop"])
+@pytest.mark.parametrize("model", [MidpointVI(SLUNG, 0.1), EulerDiscretization(SLUNG, 0.1)])
+def test_cost_never_increases_and_armijo_holds(model, line_search):
+    x0, cost, us0 = hover_problem(model)
+    s = DDPSettings(max_iterations=8, line_search=line_search)
+    result = DDP(model, cost, s).solve(x0, us0)
+    assert result.iterations >= 2
+    assert np.all(np.diff(result.costs) <= 0)
+    for expected, actual in zip(result.expected_decrease, result.actual_decrease, strict=True):
+        assert actual >= s.armijo_kappa * expected > 0
+    # the returned trajectory is the rollout of the returned controls, with that cost
+    np.testing.assert_allclose(model.rollout(x0, result.us), result.xs, atol=1e-9)
+    assert cost.total(result.xs, result.us) == pytest.approx(result.cost, rel=1e-12)
+    assert result.cost < 0.5 * result.costs[0]
+
+
+class CappedModel:
+    """Wraps a model; rollouts of controls beyond a bound fail, like a diverging plant."""
+
+    def __init__(self, model, bound):
+        self.model, self.bound = model, bound
+        self.nx, self.nu = model.nx, model.nu
+
+    def rollout(self, x0, us):
+        if np.max(np.abs(us - SLUNG.trim_force)) > self.bound:
+            raise IntegrationError("control beyond the test bound", knot=0)
+        return self.model.rollout(x0, us)
+
+    def linearize_trajectory(self, xs, us):
+        return self.model.linearize_trajectory(xs, us)
+
+
+def test_rejected_steps_are_not_taken():
+    # Steps whose rollout fails count as rejected: the search shortens the step, and if all
+    # tries fail the nominal is kept unchanged.
+    vi = MidpointVI(SLUNG, 0.1)
+    x0, cost, us0 = hover_problem(vi)
+    free = DDP(vi, cost, DDPSettings(max_iterations=1)).solve(x0, us0)
+    full = np.max(np.abs(free.us - us0))
+    capped = DDP(CappedModel(vi, 0.5 * full), cost, DDPSettings(max_iterations=1)).solve(x0, us0)
+    assert capped.line_search_tries[0] > 1 and 0 < capped.steps[0] < 1
+    assert capped.steps[0] == pytest.approx(0.7 ** (capped.line_search_tries[0] - 1))
+    stuck = DDP(CappedModel(vi, 0.0), cost, DDPSettings(max_iterations=3)).solve(x0, us0)
+    assert stuck.stop_reason == "line_search_failed"
+    assert stuck.line_search_tries == [15] and stuck.steps == [0.0]
+    np.testing.assert_array_equal(stuck.us, us0)
+    nominal = vi.rollout(x0, us0)
+    assert stuck.costs == [cost.total(nominal, us0)]
+    np.testing.assert_array_equal(stuck.xs, nominal)
+
+
+def test_expected_decrease_stop_fires():
+    vi = MidpointVI(SLUNG, 0.1)
+    x0, cost, us0 = hover_problem(vi)
+    converged = DDP(vi, cost, DDPSettings(max_iterations=30)).solve(x0, us0)
+    assert converged.stop_reason == "expected_decrease"
+    assert converged.iterations < 30
+    # a loose tolerance stops earlier, before any line search
+    loose = DDP(vi, cost, DDPSettings(max_iterations=30, min_expected_decrease=1e12))
+    r = loose.solve(x0, us0)
+    assert r.stop_reason == "expected_decrease" and r.iterations == 1 and r.steps == []
+    np.testing.assert_array_equal(r.us, us0)
+
+
+def test_first_order_decrease_equals_the_gradient_along_the_step():
+    # -D of Algorithm 2 is the directional derivative of J along dU*: check it against a
+    # central difference of the true cost along the same direction.
+    vi = MidpointVI(SLUNG, 0.1)
+    x0, cost, us0 = hover_problem(vi)
+    result = DDP(vi, cost, DDPSettings(max_iterations=1)).solve(x0, us0)
+    dus = (result.us - us0) / result.steps[0]
+    h = 1e-4
+    fd = (
+        cost.total(vi.rollout(x0, us0 + h * dus), us0 + h * dus)
+        - cost.total(vi.rollout(x0, us0 - h * dus), us0 - h * dus)
+    ) / (2 * h)
+    assert -result.expected_decrease[0] / result.steps[0] == pytest.approx(fd, rel=1e-5)
+
+
+@pytest.mark.parametrize(
+    "model", [MidpointVI(SLUNG, 0.1), MidpointVI(SLUNG, 0.1, 0.3), EulerDiscretization(SLUNG, 0.1)]
+)
+def test_cost_gradient_matches_finite_differences(model):
+    rng = np.random.default_rng(5)
+    x0, cost, us0 = hover_problem(model, n=12)
+    us = us0 + rng.normal(0, 20, us0.shape)
+    xs = model.rollout(x0, us) + rng.normal(0, 0.05, (13, 12))
+    d = cost.derivatives(xs, us)
+    grad_x = central_jacobian(lambda v: np.array([cost.total(v.reshape(13, 12), us)]), xs.ravel())
+    grad_u = central_jacobian(lambda v: np.array([cost.total(xs, v.reshape(12, 3))]), us.ravel())
+    np.testing.assert_allclose(d.lx.ravel(), grad_x[0], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(d.lu.ravel(), grad_u[0], rtol=1e-5, atol=1e-6)
+    # Gauss-Newton Hessian: exact on the u block and the position block
+    np.testing.assert_allclose(d.luu[0], 2 * 0.1 * np.diag(cost.weights.control))
+    assert np.all(np.linalg.eigvalsh(d.lxx) > -1e-9)
+
+
+def test_hanging_load_at_rest_costs_nothing_beyond_the_reference():
+    # The VI's momentum carries dt g / 2 along the cable for a load at rest; the cost's
+    # velocity removes it, so holding the trim at the reference costs exactly zero.
+    for model in (
+        MidpointVI(SLUNG, 0.1),
+        MidpointVI(SLUNG, 0.2, 0.4),
+        EulerDiscretization(SLUNG, 0.1),
+    ):
+        x0, cost, us0 = hover_problem(model, swing=0.0, kick=0.0)
+        xs = model.rollout(x0, us0)
+        assert cost.total(xs, us0) == pytest.approx(0.0, abs=1e-16)
+        d = cost.derivatives(xs, us0)
+        # round-off only; the dt g / 2 bias would give gradients of order 10 here
+        assert np.max(np.abs(d.lx)) < 1e-9 and np.max(np.abs(d.lu)) < 1e-9
+        result = DDP(model, cost, DDPSettings()).solve(x0, us0)
+        assert result.stop_reason == "expected_decrease" and result.iterations == 1
+
+
+def test_bad_settings_and_shapes():
+    with pytest.raises(ValueError, match="max_iterations"):
+        DDPSettings(max_iterations=0)
+    with pytest.raises(ValueError, match="armijo_beta"):
+        DDPSettings(armijo_beta=1.5)
+    with pytest.raises(ValueError, match="line_search"):
+        DDPSettings(line_search="backtracking")
+    vi = MidpointVI(SLUNG, 0.1)
+    x0, cost, us0 = hover_problem(vi)
+    with pytest.raises(ValueError, match="us_init"):
+        DDP(vi, cost, DDPSettings()).solve(x0, us0[:, :2])
+    with pytest.raises(ValueError, match="x0"):
+        DDP(vi, cost, DDPSettings()).solve(x0[:6], us0)
+    with pytest.raises(ValueError, match=r"weights\.control: expected 3"):
+        TrackingCost(
+            vi,
+            TrackingWeights((1.0,) * 6, (1.0,) * 6, (1.0,) * 2, (1.0,) * 6),
+            cost.q_ref,
+            cost.v_ref,
+            SLUNG.trim_force,
+        )
+    with pytest.raises(ValueError, match="q_ref"):
+        TrackingCost(vi, TrackingWeights.paper(), cost.q_ref[:, :5], cost.v_ref, SLUNG.trim_force)
+    with pytest.raises(ValueError, match="units"):
+        TrackingWeights.paper("furlongs")
+    with pytest.raises(ValueError, match="control: weights must be > 0"):
+        TrackingWeights((1.0,) * 6, (1.0,) * 6, (0.0,) * 3, (1.0,) * 6)
