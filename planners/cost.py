@@ -160,10 +160,11 @@ class TrackingCost:
         ev = vs - self.v_ref[:n]
         lx = np.zeros((n + 1, nx))
         lx[:n, :nq] = 2.0 * dt * self._wq * eq[:n]
-        lx[:n] += 2.0 * dt * np.einsum("kij,ki->kj", Jv, self._wv * ev)
+        JvT_w = np.swapaxes(Jv, 1, 2) * (2.0 * dt * self._wv)  # (N, nx, nq)
+        lx[:n] += np.matmul(JvT_w, ev[:, :, None])[:, :, 0]
         lx[n, :nq] = 2.0 * self._wf * eq[n]
-        lxx = 2.0 * dt * np.einsum("kia,i,kib->kab", Jv, self._wv, Jv)
-        lxx = np.concatenate([lxx, np.zeros((1, nx, nx))])
+        lxx = np.zeros((n + 1, nx, nx))
+        np.matmul(JvT_w, Jv, out=lxx[:n])
         idx = np.arange(nq)
         lxx[:n, idx, idx] += 2.0 * dt * self._wq
         lxx[n, idx, idx] += 2.0 * self._wf

@@ -327,50 +327,49 @@ def _backward_pass(As, Bs, lx, lu, lxx, luu, lux, mu, k_out, K_out):
     VA = np.empty((nx, nx))
     VB = np.empty((nx, nu))
     L = np.empty((nu, nu))
+    W = np.empty((nu, nx))
     dV1 = 0.0
     dV2 = 0.0
     for t in range(n - 1, -1, -1):
         A = As[t]
         B = Bs[t]
-        # V_xx A and V_xx B
+        # V_xx A and V_xx B (row-major inner loops, so they vectorize)
         for i in range(nx):
             for j in range(nx):
-                acc = 0.0
-                for m in range(nx):
-                    acc += Vxx[i, m] * A[m, j]
-                VA[i, j] = acc
+                VA[i, j] = 0.0
             for j in range(nu):
-                acc = 0.0
-                for m in range(nx):
-                    acc += Vxx[i, m] * B[m, j]
-                VB[i, j] = acc
+                VB[i, j] = 0.0
+            for m in range(nx):
+                vim = Vxx[i, m]
+                for j in range(nx):
+                    VA[i, j] += vim * A[m, j]
+                for j in range(nu):
+                    VB[i, j] += vim * B[m, j]
         # Q expansion (eq. 51)
         for i in range(nx):
-            acc = lx[t, i]
-            for m in range(nx):
-                acc += A[m, i] * Vx[m]
-            Qx[i] = acc
-            for j in range(i, nx):
-                acc = lxx[t, i, j]
-                for m in range(nx):
-                    acc += A[m, i] * VA[m, j]
-                Qxx[i, j] = acc
-                Qxx[j, i] = acc
-        for i in range(nu):
-            acc = lu[t, i]
-            for m in range(nx):
-                acc += B[m, i] * Vx[m]
-            Qu[i] = acc
-            for j in range(nu):
-                acc = luu[t, i, j]
-                for m in range(nx):
-                    acc += B[m, i] * VB[m, j]
-                Quu[i, j] = acc
+            Qx[i] = lx[t, i]
             for j in range(nx):
-                acc = lux[t, i, j]
-                for m in range(nx):
-                    acc += B[m, i] * VA[m, j]
-                Qux[i, j] = acc
+                Qxx[i, j] = lxx[t, i, j]
+        for i in range(nu):
+            Qu[i] = lu[t, i]
+            for j in range(nu):
+                Quu[i, j] = luu[t, i, j]
+            for j in range(nx):
+                Qux[i, j] = lux[t, i, j]
+        for m in range(nx):
+            vxm = Vx[m]
+            for i in range(nx):
+                ami = A[m, i]
+                Qx[i] += ami * vxm
+                for j in range(nx):
+                    Qxx[i, j] += ami * VA[m, j]
+            for i in range(nu):
+                bmi = B[m, i]
+                Qu[i] += bmi * vxm
+                for j in range(nu):
+                    Quu[i, j] += bmi * VB[m, j]
+                for j in range(nx):
+                    Qux[i, j] += bmi * VA[m, j]
         # Cholesky of Q_uu + mu I
         for i in range(nu):
             for j in range(i + 1):
@@ -425,16 +424,27 @@ def _backward_pass(As, Bs, lx, lu, lxx, luu, lux, mu, k_out, K_out):
                     quu_k += Quu[a, b] * kt[b]
                 acc += Kt[a, i] * (quu_k + Qu[a]) + Qux[a, i] * kt[a]
             Vx[i] = acc
+        # W = Quu K + Qux (nu, nx); Vxx = Qxx + K' W + Qux' K, symmetrized
+        for a in range(nu):
+            for j in range(nx):
+                acc = Qux[a, j]
+                for b in range(nu):
+                    acc += Quu[a, b] * Kt[b, j]
+                W[a, j] = acc
         for i in range(nx):
-            for j in range(i, nx):
-                acc = Qxx[i, j]
-                for a in range(nu):
-                    quu_kj = 0.0
-                    for b in range(nu):
-                        quu_kj += Quu[a, b] * Kt[b, j]
-                    acc += Kt[a, i] * (quu_kj + Qux[a, j]) + Qux[a, i] * Kt[a, j]
-                Vxx[i, j] = acc
-                Vxx[j, i] = acc
+            for j in range(nx):
+                Vxx[i, j] = Qxx[i, j]
+        for a in range(nu):
+            for i in range(nx):
+                kai = Kt[a, i]
+                qai = Qux[a, i]
+                for j in range(nx):
+                    Vxx[i, j] += kai * W[a, j] + qai * Kt[a, j]
+        for i in range(nx):
+            for j in range(i + 1, nx):
+                sym = 0.5 * (Vxx[i, j] + Vxx[j, i])
+                Vxx[i, j] = sym
+                Vxx[j, i] = sym
     return 0, dV1, dV2
 
 
