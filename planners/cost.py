@@ -27,9 +27,7 @@ import numpy as np
 from planners._validation import as_array
 from planners.ddp import CostDerivatives
 from planners.discretization import Discretization
-
-FT = 0.3048  # [m] per international foot
-LBF = 4.4482216152605  # [N] per pound-force
+from slung_env.units import FT, LBF
 
 WeightUnits = Literal["feet_pounds", "si_literal"]
 _PAPER = {  # Sec. 6.1

@@ -7,11 +7,9 @@ from planners.systems.base import (
     MechanicalSystem,
 )
 from planners.systems.mass_spring import MassSpring
-from planners.systems.slung_load import FT, LB, SlungLoadPointMass
+from planners.systems.slung_load import SlungLoadPointMass
 
 __all__ = [
-    "FT",
-    "LB",
     "ConstantMassSystem",
     "ForceDerivatives",
     "LagrangianDerivatives",

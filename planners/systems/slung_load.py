@@ -21,9 +21,7 @@ from planners._validation import positive
 from planners.errors import IntegrationError
 from planners.systems import slung_kernels as kern
 from planners.systems.base import ConstantMassSystem
-
-FT = 0.3048  # [m] per international foot
-LB = 0.45359237  # [kg] per avoirdupois pound
+from slung_env.units import FT, LB
 
 
 @dataclass(frozen=True)

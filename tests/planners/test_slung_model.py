@@ -7,8 +7,9 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from planners.euler import EulerDiscretization
-from planners.systems import FT, LB, SlungLoadPointMass
+from planners.systems import SlungLoadPointMass
 from planners.variational import MidpointVI
+from slung_env.units import FT, LB
 
 SYSTEM = SlungLoadPointMass()
 L = SYSTEM.cable_length

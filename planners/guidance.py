@@ -1,0 +1,249 @@
+"""Receding-horizon DDP guidance (paper Sec. 6): the VI-DDP and the Euler-DDP controllers.
+
+Every guidance period the controller
+1. builds the model's initial state from the observation: the vehicle point is the cable
+   attachment (centre of mass + attitude * task.attachment_offset), the load point is the
+   load estimate; (q, qdot) is projected onto the cable constraint (|x_v - x_l| = L, velocity
+   tangent, minimum kinetic-metric correction), since estimates violate it;
+2. warm-starts from the previous solution shifted to the new start time, holding the trim at
+   the end (Sec. 6.1); the first call starts from the trim;
+3. runs the DDP (at most 5 iterations, Armijo search; planners.ddp) on the eq. 67 cost against
+   the task's references at the knots;
+4. returns the plan at the current time as the vehicle command: position and velocity of the
+   first knot and the mean acceleration over the first interval (v_1 - v_0) / dt, so a flight
+   controller that holds the command with constant acceleration over the period reproduces
+   the plan's first interval; converted from the attachment point back to the centre of mass.
+If the solve fails or gives non-finite numbers, the last good plan is kept and evaluated at the
+current time, and `diagnostics["plan_ok"]` says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from planners._validation import in_closed_interval, positive
+from planners.cost import TrackingCost, TrackingWeights
+from planners.ddp import DDP, DDPResult, DDPSettings
+from planners.discretization import Discretization
+from planners.errors import IntegrationError
+from planners.euler import EulerDiscretization
+from planners.systems import SlungLoadPointMass
+from planners.variational import MidpointVI
+from slung_env.controllers import ControllerBase
+from slung_env.frames import quaternion_to_matrix
+from slung_env.maneuvers import Task
+from slung_env.observation import (
+    LOAD_POSITION,
+    LOAD_VELOCITY,
+    TIME,
+    VEHICLE_ATTITUDE,
+    VEHICLE_POSITION,
+    VEHICLE_VELOCITY,
+    make_action,
+)
+
+DiscretizationName = Literal["vi", "euler"]
+DISCRETIZATIONS: dict[str, type[Discretization]] = {
+    "vi": MidpointVI,
+    "euler": EulerDiscretization,
+}
+
+
+@dataclass(frozen=True)
+class Plan:
+    """One solution: knots at t0 + k dt. xs : (N+1, 12), us : (N, 3), velocities : (N+1, 6)."""
+
+    t0: float
+    dt: float
+    xs: np.ndarray
+    us: np.ndarray
+    velocities: np.ndarray
+    cost: float
+
+    @property
+    def horizon(self) -> int:
+        return self.us.shape[0]
+
+    def vehicle_command(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Attachment-point position, velocity and acceleration (3,) each at time t.
+
+        Linear interpolation of the knots, and the interval's mean acceleration; beyond the
+        horizon the last interval is extrapolated with zero acceleration.
+        """
+        s = (t - self.t0) / self.dt
+        j = int(np.clip(np.floor(s + 1e-9), 0, self.horizon - 1))
+        frac = float(np.clip(s - j, 0.0, 1.0))
+        x0, x1 = self.xs[j, :3], self.xs[j + 1, :3]
+        v0, v1 = self.velocities[j, :3], self.velocities[j + 1, :3]
+        if s > self.horizon:
+            return x1 + v1 * (t - self.t0 - self.horizon * self.dt), v1, np.zeros(3)
+        return x0 + frac * (x1 - x0), v0 + frac * (v1 - v0), (v1 - v0) / self.dt
+
+    def shifted_controls(self, t: float, trim: np.ndarray) -> np.ndarray:
+        """The controls at knots t + k dt from this plan (zero-order hold), trim past its end."""
+        n = self.horizon
+        idx = np.floor((t - self.t0) / self.dt + 1e-9).astype(int) + np.arange(n)
+        us = np.tile(trim, (n, 1))
+        inside = (idx >= 0) & (idx < n)
+        us[inside] = self.us[idx[inside]]
+        return us
+
+
+class DDPGuidance(ControllerBase):
+    """Receding-horizon DDP guidance on the two-point-mass model (Sec. 6.1).
+
+    Parameters
+    ----------
+    discretization : {"vi", "euler"}
+        The model the DDP propagates and linearizes: the midpoint variational integrator
+        (the paper's) or explicit Euler (the baseline).
+    horizon : float
+        Planning horizon [s]; 12 s in Sec. 6.1.
+    dt : float
+        Knot spacing [s]; 0.1 s in Sec. 6.1.
+    alpha : float
+        The VI's quadrature point (ignored by Euler).
+    weights : TrackingWeights
+        Eq. 67 weights in SI; default the paper's read in feet and pounds.
+    ddp : DDPSettings
+        Solver settings; default the paper's (5 iterations, Armijo kappa 1e-5, beta 0.7, 15).
+    """
+
+    name = "ddp"
+
+    def __init__(
+        self,
+        discretization: DiscretizationName = "vi",
+        *,
+        horizon: float = 12.0,
+        dt: float = 0.1,
+        alpha: float = 0.5,
+        weights: TrackingWeights | None = None,
+        ddp: DDPSettings | None = None,
+    ) -> None:
+        super().__init__()
+        if discretization not in DISCRETIZATIONS:
+            raise ValueError(
+                f"discretization: must be one of {sorted(DISCRETIZATIONS)}, got {discretization!r}"
+            )
+        self.discretization: DiscretizationName = discretization
+        self.horizon = positive("horizon", horizon)
+        self.dt = positive("dt", dt)
+        self.knots = round(self.horizon / self.dt)
+        if self.knots < 1:
+            raise ValueError(f"horizon: must be at least one dt ({self.dt} s), got {horizon}")
+        self.alpha = in_closed_interval("alpha", alpha, 0.0, 1.0)
+        self.weights = weights if weights is not None else TrackingWeights.paper()
+        self.ddp_settings = ddp if ddp is not None else DDPSettings()
+        self.model: Discretization | None = None
+        self.plan: Plan | None = None
+        self.last_result: DDPResult | None = None
+
+    # -- Controller hooks -------------------------------------------------------------------
+
+    def _reset_impl(self, task: Task, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
+        system = SlungLoadPointMass(
+            vehicle_mass=task.vehicle_mass,
+            load_mass=task.load_mass,
+            cable_length=task.cable_length,
+            gravity=task.gravity,
+        )
+        if self.discretization == "vi":
+            self.model = MidpointVI(system, self.dt, self.alpha)
+        else:
+            self.model = EulerDiscretization(system, self.dt)
+        self.plan = None
+        self.last_result = None
+
+    def _act_impl(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
+        t = float(obs[TIME][0])
+        rotation = quaternion_to_matrix(obs[VEHICLE_ATTITUDE])
+        offset = rotation @ np.asarray(self.task.attachment_offset, dtype=np.float64)
+        self.diagnostics = {"plan_ok": True, "plan_message": ""}
+        try:
+            plan, result = self._solve(t, obs, offset)
+        except (IntegrationError, ValueError, FloatingPointError) as err:
+            plan, result = None, None
+            self.diagnostics.update(plan_ok=False, plan_message=str(err))
+        if plan is not None and not (
+            np.all(np.isfinite(plan.xs)) and np.all(np.isfinite(plan.us)) and result.success
+        ):
+            self.diagnostics.update(plan_ok=False, plan_message="non-finite or failed solve")
+            plan = None
+        if plan is not None:
+            self.plan, self.last_result = plan, result
+            self.diagnostics.update(
+                plan_cost=result.cost,
+                plan_iterations=result.iterations,
+                plan_stop_reason=result.stop_reason,
+                plan_line_search_tries=list(result.line_search_tries),
+                plan_surprise=result.surprise,
+            )
+        if self.plan is None:  # nothing good yet: hold the reference
+            ref = self.task.vehicle_reference(t)
+            self.diagnostics["plan_message"] += "; no plan yet, commanding the reference"
+            return make_action(ref.position, ref.velocity, ref.acceleration)
+        position, velocity, acceleration = self.plan.vehicle_command(t)
+        return make_action(position - offset, velocity, acceleration)
+
+    # -- one receding-horizon cycle ---------------------------------------------------------
+
+    def _solve(self, t: float, obs: dict[str, np.ndarray], offset: np.ndarray):
+        model = self.model
+        system = model.system
+        trim = system.trim_force
+        us_init = (
+            self.plan.shifted_controls(t, trim)
+            if self.plan is not None
+            else np.tile(trim, (self.knots, 1))
+        )
+        q = np.concatenate([obs[VEHICLE_POSITION] + offset, obs[LOAD_POSITION]])
+        v = np.concatenate([obs[VEHICLE_VELOCITY], obs[LOAD_VELOCITY]])
+        x0 = np.concatenate(model.initial_state(q, v, us_init[0]))
+        times = t + self.dt * np.arange(self.knots + 1)
+        vehicle, load = self.task.vehicle_reference(times), self.task.load_reference(times)
+        # the model's vehicle point is the attachment point: shift its reference by the offset
+        # (the nominal attitude is level, so the body offset is taken as the NED one)
+        q_ref = np.hstack([vehicle.position + self.task.attachment_offset, load.position])
+        v_ref = np.hstack([vehicle.velocity, load.velocity])
+        cost = TrackingCost(model, self.weights, q_ref, v_ref, trim)
+        result = DDP(model, cost, self.ddp_settings).solve(x0, us_init)
+        velocities, _ = model.velocity_trajectory(result.xs, trim, jacobian=False)
+        plan = Plan(t, self.dt, result.xs, result.us, velocities, result.cost)
+        return plan, result
+
+
+class VIDDPGuidance(DDPGuidance):
+    """VI-DDP: the paper's planner (entry point `vi-ddp`). Keywords as DDPGuidance."""
+
+    name = "vi-ddp"
+
+    def __init__(
+        self,
+        *,
+        horizon: float = 12.0,
+        dt: float = 0.1,
+        alpha: float = 0.5,
+        weights: TrackingWeights | None = None,
+        ddp: DDPSettings | None = None,
+    ) -> None:
+        super().__init__("vi", horizon=horizon, dt=dt, alpha=alpha, weights=weights, ddp=ddp)
+
+
+class EulerDDPGuidance(DDPGuidance):
+    """Euler-DDP: the planner on the Euler discretization (entry point `euler-ddp`)."""
+
+    name = "euler-ddp"
+
+    def __init__(
+        self,
+        *,
+        horizon: float = 12.0,
+        dt: float = 0.1,
+        weights: TrackingWeights | None = None,
+        ddp: DDPSettings | None = None,
+    ) -> None:
+        super().__init__("euler", horizon=horizon, dt=dt, weights=weights, ddp=ddp)
