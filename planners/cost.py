@@ -76,6 +76,21 @@ class TrackingWeights:
         )
 
 
+def running_cost_terms(
+    weights: TrackingWeights, position_error, velocity_error, control_error
+) -> dict[str, np.ndarray]:
+    """The three running terms of eq. 67 per sample, before the factor dt.
+
+    position_error, velocity_error : (K, nq) [m], [m/s]; control_error : (K, nu) [N].
+    Returns {"position", "velocity", "control"}: arrays (K,), e' W e each.
+    """
+    return {
+        "position": np.sum(np.square(position_error) * np.asarray(weights.position), axis=-1),
+        "velocity": np.sum(np.square(velocity_error) * np.asarray(weights.velocity), axis=-1),
+        "control": np.sum(np.square(control_error) * np.asarray(weights.control), axis=-1),
+    }
+
+
 class TrackingCost:
     """Eq. 67 on a model's knots.
 
@@ -144,11 +159,9 @@ class TrackingCost:
         """Each term of the running cost per knot (N,) before the factor dt, for logging."""
         n, nq = self.horizon, self.model.nq
         vs, _ = self.model.velocity_trajectory(xs[:n], self._velocity_input, jacobian=False)
-        return {
-            "position": np.sum((xs[:n, :nq] - self.q_ref[:n]) ** 2 * self._wq, axis=1),
-            "velocity": np.sum((vs - self.v_ref[:n]) ** 2 * self._wv, axis=1),
-            "control": np.sum((us - self.u_ref) ** 2 * self._wu, axis=1),
-        }
+        return running_cost_terms(
+            self.weights, xs[:n, :nq] - self.q_ref[:n], vs - self.v_ref[:n], us - self.u_ref
+        )
 
     def derivatives(self, xs, us) -> CostDerivatives:
         """Gradient and Gauss-Newton Hessian of J (exact when the velocity map is linear)."""

@@ -137,6 +137,12 @@ class DDPGuidance(ControllerBase):
             raise ValueError(f"horizon: must be at least one dt ({self.dt} s), got {horizon}")
         self.alpha = in_closed_interval("alpha", alpha, 0.0, 1.0)
         self.weights = weights if weights is not None else TrackingWeights.paper()
+        for field_name, size in (("position", 6), ("velocity", 6), ("control", 3), ("terminal", 6)):
+            if len(getattr(self.weights, field_name)) != size:
+                raise ValueError(
+                    f"weights.{field_name}: the slung model needs {size} entries, "
+                    f"got {len(getattr(self.weights, field_name))}"
+                )
         self.ddp_settings = ddp if ddp is not None else DDPSettings()
         self.model: Discretization | None = None
         self.plan: Plan | None = None

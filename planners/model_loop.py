@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planners._validation import positive
+from planners.cost import TrackingWeights, running_cost_terms
 from planners.systems import SlungLoadPointMass
 from planners.variational import MidpointVI
 from slung_env.controllers import Controller
@@ -55,21 +56,31 @@ class ModelTrace:
     """Samples at every guidance step k (K of them).
 
     times : (K,) [s]; q, v : (K, 6) true [vehicle, load] positions [m] and velocities [m/s];
-    commands : (K, 9); load_reference, vehicle_reference : (K, 3) [m]; compute_time : (K,) [s].
+    forces : (K, 3) the force on the vehicle then [N]; commands : (K, 9); q_ref, v_ref :
+    (K, 6) the [vehicle, load] references [m], [m/s]; compute_time : (K,) [s] per act call.
     """
 
     times: np.ndarray
     q: np.ndarray
     v: np.ndarray
+    forces: np.ndarray
     commands: np.ndarray
-    load_reference: np.ndarray
-    vehicle_reference: np.ndarray
+    q_ref: np.ndarray
+    v_ref: np.ndarray
     compute_time: np.ndarray
 
     @property
     def load_error(self) -> np.ndarray:
         """(K, 3) load position minus its reference [m]."""
-        return self.q[:, 3:] - self.load_reference
+        return self.q[:, 3:] - self.q_ref[:, 3:]
+
+    def cost(self, weights: TrackingWeights, trim: np.ndarray) -> float:
+        """Eq. 67's running cost on the true trajectory, sum over samples of terms * period."""
+        period = float(self.times[1] - self.times[0]) if self.times.size > 1 else 0.0
+        terms = running_cost_terms(
+            weights, self.q - self.q_ref, self.v - self.v_ref, self.forces - trim
+        )
+        return period * float(sum(np.sum(t[:-1]) for t in terms.values()))
 
     def horizontal_load_error(self) -> np.ndarray:
         """(K,) horizontal distance of the load from its reference [m]."""
@@ -124,7 +135,7 @@ def run_on_model(
     kicks = list(maneuver.kicks)
 
     steps = round(duration / guidance_period)
-    out = {key: [] for key in ("t", "q", "v", "cmd", "lref", "vref", "cpu")}
+    out = {key: [] for key in ("t", "q", "v", "u", "cmd", "qref", "vref", "cpu")}
     for k in range(steps + 1):
         t = k * guidance_period
         while kicks and kicks[0].time <= t + 1e-9:
@@ -153,9 +164,10 @@ def run_on_model(
         out["t"].append(t)
         out["q"].append(x[:6].copy())
         out["v"].append(v)
+        out["u"].append(force.copy())
         out["cmd"].append(command)
-        out["lref"].append(ref_l.position)
-        out["vref"].append(ref_v.position)
+        out["qref"].append(np.concatenate([ref_v.position, ref_l.position]))
+        out["vref"].append(np.concatenate([ref_v.velocity, ref_l.velocity]))
         out["cpu"].append(cpu)
         if k == steps:
             break
@@ -171,8 +183,9 @@ def run_on_model(
         times=np.array(out["t"]),
         q=np.array(out["q"]),
         v=np.array(out["v"]),
+        forces=np.array(out["u"]),
         commands=np.array(out["cmd"]),
-        load_reference=np.array(out["lref"]),
-        vehicle_reference=np.array(out["vref"]),
+        q_ref=np.array(out["qref"]),
+        v_ref=np.array(out["vref"]),
         compute_time=np.array(out["cpu"]),
     )

@@ -1,0 +1,174 @@
+"""Receding-horizon guidance on the guidance model itself (plant = the VI at 1 ms)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planners.cost import TrackingWeights
+from planners.guidance import DDPGuidance, EulerDDPGuidance, Plan, VIDDPGuidance
+from planners.model_loop import run_on_model
+from slung_env.controllers import ReferenceFollower, make_controller
+from slung_env.maneuvers import Task, make_maneuver
+from slung_env.observation import (
+    LOAD_POSITION,
+    LOAD_VELOCITY,
+    TIME,
+    VEHICLE_ACCELERATION,
+    VEHICLE_ATTITUDE,
+    VEHICLE_POSITION,
+    VEHICLE_VELOCITY,
+)
+from slung_env.units import FT
+
+HOVER = make_maneuver("hover")
+
+
+@pytest.fixture(scope="module")
+def hover_runs():
+    return {
+        "reference": run_on_model(ReferenceFollower(), HOVER),
+        "vi-ddp": run_on_model(VIDDPGuidance(), HOVER),
+        "vi-ddp-si-literal": run_on_model(
+            VIDDPGuidance(weights=TrackingWeights.paper("si_literal")), HOVER
+        ),
+    }
+
+
+def late_swing(trace, kick_time):
+    """Max |x error| [ft] 25-35 s after a kick (the paper's "30 s after the kick")."""
+    w = trace.window(kick_time + 25.0, kick_time + 35.0)
+    return float(np.max(np.abs(trace.load_error[w, 0]))) / FT
+
+
+def test_vi_ddp_damps_a_10_fps_kick_and_the_reference_follower_does_not(hover_runs):
+    # Measured 25-35 s after the 10 ft/s kick: reference follower 6.9 ft (about 14 ft peak to
+    # peak; the paper's Sec. 7.1: "a 12 foot oscillation"), VI-DDP 0.05 ft.
+    assert late_swing(hover_runs["reference"], 50.0) > 4.0
+    assert late_swing(hover_runs["vi-ddp"], 50.0) < 0.5
+    # both kicks are felt at first: the plan cannot prevent the initial excursion
+    for name in ("reference", "vi-ddp"):
+        w = hover_runs[name].window(50.0, 60.0)
+        assert np.max(np.abs(hover_runs[name].load_error[w, 0])) / FT > 8.0
+
+
+def test_vi_ddp_holds_the_paper_steady_state_error(hover_runs):
+    # Sec. 7.2: "at steady state the load tracking error is always less than 2.5 feet"; here
+    # (true state, no wind) measured 0.02 ft 25-35 s after the 5 ft/s kick.
+    assert late_swing(hover_runs["vi-ddp"], 10.0) < 0.5
+    before_kick = hover_runs["vi-ddp"].window(0.0, 10.0)
+    assert np.max(hover_runs["vi-ddp"].horizontal_load_error()[before_kick]) / FT < 2.5
+
+
+def test_weights_read_literally_in_si_do_not_damp_the_kick(hover_runs):
+    # The reading that chose the default: in SI the control penalty dominates and the plan
+    # barely leaves the trim (measured 8.0 ft 25-35 s after the kick, no better than the
+    # reference follower); read in feet and pounds it damps the swing (0.05 ft).
+    assert late_swing(hover_runs["vi-ddp-si-literal"], 50.0) > 4.0
+    assert late_swing(hover_runs["vi-ddp-si-literal"], 50.0) > 20 * late_swing(
+        hover_runs["vi-ddp"], 50.0
+    )
+
+
+@pytest.mark.parametrize("controller_type", [VIDDPGuidance, EulerDDPGuidance])
+def test_circle_is_tracked_after_the_transient(controller_type):
+    # Measured RMS horizontal load error over 25-45 s: VI-DDP 0.08 ft, Euler-DDP 0.02 ft,
+    # reference follower 2.4 ft (checked below).
+    circle = make_maneuver("circle", duration=45.0)
+    trace = run_on_model(controller_type(), circle)
+    error = trace.horizontal_load_error()[trace.window(25.0, 45.0)] / FT
+    assert np.sqrt(np.mean(error**2)) < 0.5
+    follower = run_on_model(ReferenceFollower(), circle)
+    error_ref = follower.horizontal_load_error()[follower.window(25.0, 45.0)] / FT
+    assert np.sqrt(np.mean(error_ref**2)) > 1.5
+
+
+def hover_observation(t=0.0, load_offset=(0.0, 0.0, 0.0)):
+    task = Task.from_maneuver(HOVER)
+    ref_v, ref_l = task.vehicle_reference(t), task.load_reference(t)
+    return task, {
+        TIME: np.array([t]),
+        VEHICLE_POSITION: ref_v.position.copy(),
+        VEHICLE_VELOCITY: np.zeros(3),
+        VEHICLE_ACCELERATION: np.zeros(3),
+        VEHICLE_ATTITUDE: np.array([1.0, 0.0, 0.0, 0.0]),
+        LOAD_POSITION: ref_l.position + np.asarray(load_offset),
+        LOAD_VELOCITY: np.zeros(3),
+    }
+
+
+def test_estimates_off_the_constraint_are_projected_and_planned():
+    task, obs = hover_observation(load_offset=(1.0, 0.0, 0.4))  # 0.4 m too long a cable
+    guidance = VIDDPGuidance()
+    guidance.reset(task, obs, {})
+    action = guidance.act(obs, {})
+    assert guidance.diagnostics["plan_ok"]
+    d = guidance.plan.xs[:, :3] - guidance.plan.xs[:, 3:6]
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), task.cable_length, atol=1e-9)
+    assert np.all(np.isfinite(action))
+
+
+def test_a_failed_solve_keeps_the_last_good_plan_and_says_so():
+    task, obs = hover_observation(load_offset=(2.0, 0.0, 0.0))
+    guidance = VIDDPGuidance()
+    guidance.reset(task, obs, {})
+    guidance.act(obs, {})
+    good = guidance.plan
+    bad = dict(obs)
+    bad[TIME] = np.array([0.1])
+    bad[LOAD_POSITION] = bad[VEHICLE_POSITION].copy()  # estimate on the vehicle: cannot project
+    action = guidance.act(bad, {})
+    assert not guidance.diagnostics["plan_ok"]
+    assert "cannot be projected" in guidance.diagnostics["plan_message"]
+    assert guidance.plan is good
+    np.testing.assert_allclose(action[:3], good.vehicle_command(0.1)[0])
+    nan_obs = dict(obs)
+    nan_obs[TIME] = np.array([0.2])
+    nan_obs[LOAD_VELOCITY] = np.array([np.nan, 0.0, 0.0])
+    action = guidance.act(nan_obs, {})
+    assert not guidance.diagnostics["plan_ok"] and np.all(np.isfinite(action))
+
+
+def test_warm_start_shifts_the_previous_solution_and_holds_the_trim():
+    dt, n = 0.1, 5
+    us = np.arange(n * 3, dtype=float).reshape(n, 3)
+    plan = Plan(
+        t0=1.0, dt=dt, xs=np.zeros((n + 1, 12)), us=us, velocities=np.zeros((n + 1, 6)), cost=0.0
+    )
+    trim = np.array([0.0, 0.0, -9.0])
+    shifted = plan.shifted_controls(1.2, trim)
+    np.testing.assert_array_equal(shifted[:3], us[2:])
+    np.testing.assert_array_equal(shifted[3:], np.tile(trim, (2, 1)))
+    np.testing.assert_array_equal(plan.shifted_controls(1.0, trim), us)
+
+
+def test_command_reproduces_the_plans_first_interval():
+    task, obs = hover_observation(load_offset=(2.0, 1.0, 0.0))
+    guidance = VIDDPGuidance()
+    guidance.reset(task, obs, {})
+    action = guidance.act(obs, {})
+    plan = guidance.plan
+    p, v, a = action[:3], action[3:6], action[6:]
+    # holding the command with constant acceleration lands on the plan's second knot
+    np.testing.assert_allclose(v + a * plan.dt, plan.velocities[1, :3], atol=1e-12)
+    np.testing.assert_allclose(p, plan.xs[0, :3], atol=1e-12)
+
+
+def test_registered_names_and_bad_arguments():
+    assert isinstance(make_controller("vi-ddp"), VIDDPGuidance)
+    assert isinstance(make_controller("euler-ddp"), EulerDDPGuidance)
+    assert isinstance(make_controller("reference"), ReferenceFollower)
+    with pytest.raises(ValueError, match="unknown name 'lqr'; registered: euler-ddp, reference"):
+        make_controller("lqr")
+    with pytest.raises(ValueError, match="discretization: must be one of"):
+        DDPGuidance("rk4")
+    with pytest.raises(ValueError, match="horizon: must be a finite number > 0"):
+        VIDDPGuidance(horizon=0.0)
+    with pytest.raises(ValueError, match="dt: must be a finite number > 0"):
+        EulerDDPGuidance(dt=-0.1)
+    with pytest.raises(ValueError, match="alpha"):
+        VIDDPGuidance(alpha=2.0)
+    with pytest.raises(ValueError, match=r"weights\.position: the slung model needs 6"):
+        VIDDPGuidance(weights=TrackingWeights((1.0,) * 3, (1.0,) * 6, (1.0,) * 3, (1.0,) * 6))
+    with pytest.raises(RuntimeError, match="call reset"):
+        VIDDPGuidance().act(hover_observation()[1], {})
