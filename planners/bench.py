@@ -1,12 +1,18 @@
-"""Benchmark of the discretizations of the slung model: the VI against Euler, side by side.
+"""Benchmarks, each measured side by side in one process and reported as ratios.
 
-Times what the DDP calls per plan (paper horizon N = 120 knots): the whole-horizon rollout
-and linearization, the single-point public calls, and the generic Newton path of the VI as a
-reference for the compiled closed form. Cases run interleaved in one process (round robin,
-so machine load hits all alike); each figure is the median over repeats. Speed is reported,
-never asserted.
+`integrators`: what the DDP calls per plan on the slung model (N = 120 knots): the whole-
+horizon rollout and linearization, the single-point public calls, and the generic Newton path
+of the VI as a reference for the compiled closed form, VI against Euler.
 
-    slung-bench-integrators --repeats 30
+`guidance`: one guidance cycle (N = 120, dt = 0.1 s, up to 5 DDP iterations with the Armijo
+search) for VI-DDP and Euler-DDP, and crocoddyl's FDDP on the equivalent problem when the
+optional `bench` extra is installed.
+
+Cases run interleaved (round robin, so machine load hits all alike); each figure is the median
+over repeats. Speed is reported, never asserted.
+
+    slung-bench integrators --repeats 30
+    slung-bench guidance
 """
 
 from __future__ import annotations
@@ -74,11 +80,18 @@ def _cases(rng: np.random.Generator) -> list[tuple[str, str, int, Callable[[], o
     return cases
 
 
-def integrator_benchmark(
-    repeats: int = 30, min_time: float = 0.02, seed: int = 0, progress: bool = True
+def integrator_benchmark(repeats: int = 30, seed: int = 0, progress: bool = True) -> list[BenchRow]:
+    """The integrator cases; one BenchRow per (case, model)."""
+    return measure(_cases(np.random.default_rng(seed)), repeats, progress=progress)
+
+
+def measure(
+    cases: list[tuple[str, str, int, Callable[[], object]]],
+    repeats: int,
+    min_time: float = 0.02,
+    progress: bool = True,
 ) -> list[BenchRow]:
-    """Measure every case; returns one BenchRow per (case, model)."""
-    cases = _cases(np.random.default_rng(seed))
+    """Median seconds per call of each (case, model, units, fn), run round robin."""
     inner = []
     for _, _, _, fn in cases:  # warm up (compiles) and size each sample to ~min_time
         fn()
@@ -86,7 +99,7 @@ def integrator_benchmark(
         fn()
         inner.append(max(1, int(min_time / max(time.perf_counter() - t0, 1e-9))))
     samples: list[list[float]] = [[] for _ in cases]
-    for _ in tqdm(range(repeats), desc="integrator benchmark", disable=not progress):
+    for _ in tqdm(range(repeats), desc="benchmark", disable=not progress):
         for i, (_, _, _, fn) in enumerate(cases):
             t0 = time.perf_counter()
             for _ in range(inner[i]):
@@ -98,15 +111,15 @@ def integrator_benchmark(
     ]
 
 
-def format_table(rows: list[BenchRow]) -> str:
-    """Markdown table with the rate of each model and its ratio to Euler's on the same case."""
-    euler = {r.case: r for r in rows if r.model == "Euler"}
+def format_table(rows: list[BenchRow], baseline: str = "Euler") -> str:
+    """Markdown table with each model's time per call and its ratio to `baseline`'s."""
+    base = {r.case: r for r in rows if r.model == baseline}
     lines = [
-        "| case | model | per call [us] | per knot [us] | rate [1/s] | time / Euler's |",
+        f"| case | model | per call [us] | per unit [us] | rate [1/s] | time / {baseline}'s |",
         "|---|---|---:|---:|---:|---:|",
     ]
     for r in rows:
-        ratio = r.seconds_per_call / euler[r.case].seconds_per_call
+        ratio = r.seconds_per_call / base[r.case].seconds_per_call if r.case in base else np.nan
         lines.append(
             f"| {r.case} | {r.model} | {1e6 * r.seconds_per_call:.2f} | "
             f"{1e6 * r.seconds_per_call / r.units:.3f} | {r.rate:,.0f} | {ratio:.2f} |"
@@ -114,15 +127,91 @@ def format_table(rows: list[BenchRow]) -> str:
     return "\n".join(lines)
 
 
+def _guidance_cases(exact_iterations: bool):
+    """One cycle from a load kicked to 10 ft/s, cold started from the trim (N = 120)."""
+    from planners.cost import TrackingCost, TrackingWeights
+    from planners.ddp import DDP, DDPSettings
+    from slung_env.units import FT
+
+    system = SlungLoadPointMass()
+    trim = system.trim_force
+    q = system.hanging_configuration([0.0, 0.0, -34.0])
+    v = np.array([0.0, 0.0, 0.0, 10.0 * FT, 0.0, 0.0])
+    q_ref, v_ref = np.tile(q, (HORIZON_KNOTS + 1, 1)), np.zeros((HORIZON_KNOTS + 1, 6))
+    us0 = np.tile(trim, (HORIZON_KNOTS, 1))
+    settings = DDPSettings(min_expected_decrease=0.0 if exact_iterations else 1e-6)
+    label = "cycle, 5 iterations" if exact_iterations else "cycle, paper stop rule"
+    cases = []
+    for name, model in (
+        ("VI-DDP", MidpointVI(system, GUIDANCE_DT)),
+        ("Euler-DDP", EulerDiscretization(system, GUIDANCE_DT)),
+    ):
+        x0 = np.concatenate(model.initial_state(q, v, trim))
+        ddp = DDP(model, TrackingCost(model, TrackingWeights.paper(), q_ref, v_ref, trim), settings)
+        cases.append((label, name, 1, lambda d=ddp, x=x0: d.solve(x, us0)))
+    try:
+        from planners import crocoddyl_problem as croc
+    except ImportError:
+        return cases
+    if croc.crocoddyl_available() and exact_iterations:
+        w = TrackingWeights.paper()
+        weights = {
+            k: np.asarray(getattr(w, k)) for k in ("position", "velocity", "control", "terminal")
+        }
+        qp, vp = system.project(q, v)
+        problem = croc.build_problem(qp, vp, q_ref, v_ref, weights, dt=GUIDANCE_DT)
+        cases.append(
+            (
+                label,
+                "crocoddyl FDDP (Euler)",
+                1,
+                lambda: croc.solve_fddp(problem, max_iterations=5, us_init=us0),
+            )
+        )
+    return cases
+
+
+def guidance_benchmark(repeats: int = 20, progress: bool = True) -> list[BenchRow]:
+    """One guidance cycle per model; see the module docstring."""
+    cases = _guidance_cases(True) + _guidance_cases(False)
+    return measure(cases, repeats, min_time=0.0, progress=progress)
+
+
+def format_guidance_table(rows: list[BenchRow]) -> str:
+    """Cycle times, their share of the 0.1 s guidance period, and ratios to crocoddyl."""
+    croc = {r.case: r for r in rows if r.model.startswith("crocoddyl")}
+    lines = [
+        "| case | planner | cycle [ms] | share of the 0.1 s period | time / crocoddyl's |",
+        "|---|---|---:|---:|---:|",
+    ]
+    for r in rows:
+        ratio = (
+            f"{r.seconds_per_call / croc[r.case].seconds_per_call:.2f}" if r.case in croc else "-"
+        )
+        lines.append(
+            f"| {r.case} | {r.model} | {1e3 * r.seconds_per_call:.3f} | "
+            f"{100 * r.seconds_per_call / GUIDANCE_DT:.2f}% | {ratio} |"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(
-        prog="slung-bench-integrators", description=__doc__.splitlines()[0]
+    parser = argparse.ArgumentParser(prog="slung-bench", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "which",
+        nargs="?",
+        choices=("integrators", "guidance", "all"),
+        default="all",
+        help="which benchmark (default: all)",
     )
-    parser.add_argument("--repeats", type=int, default=30, help="samples per case (median)")
+    parser.add_argument("--repeats", type=int, default=20, help="samples per case (median)")
     args = parser.parse_args(argv)
     if args.repeats < 1:
         parser.error(f"--repeats: must be >= 1, got {args.repeats}")
-    print(format_table(integrator_benchmark(repeats=args.repeats)))
+    if args.which in ("integrators", "all"):
+        print(format_table(integrator_benchmark(repeats=args.repeats)))
+    if args.which in ("guidance", "all"):
+        print(format_guidance_table(guidance_benchmark(repeats=args.repeats)))
     return 0
 
 

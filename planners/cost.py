@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
+from numba import njit
 
 from planners._validation import as_array
 from planners.ddp import CostDerivatives
@@ -146,14 +147,18 @@ class TrackingCost:
 
     def total(self, xs, us) -> float:
         """J of eq. 67 for xs : (N+1, nx), us : (N, nu)."""
-        n, nq, dt = self.horizon, self.model.nq, self.model.dt
+        n, nq = self.horizon, self.model.nq
         vs, _ = self.model.velocity_trajectory(xs[:n], self._velocity_input, jacobian=False)
-        eq = xs[:, :nq] - self.q_ref
-        ev = vs - self.v_ref[:n]
-        eu = us - self.u_ref
-        running = np.sum(eq[:n] ** 2 * self._wq) + np.sum(ev**2 * self._wv)
-        running += np.sum(eu**2 * self._wu)
-        return float(dt * running + np.sum(eq[n] ** 2 * self._wf))
+        return _total(
+            xs[:, :nq] - self.q_ref,
+            vs - self.v_ref[:n],
+            us - self.u_ref,
+            self._wq,
+            self._wv,
+            self._wu,
+            self._wf,
+            self.model.dt,
+        )
 
     def running_terms(self, xs, us) -> dict[str, np.ndarray]:
         """Each term of the running cost per knot (N,) before the factor dt, for logging."""
@@ -165,21 +170,73 @@ class TrackingCost:
 
     def derivatives(self, xs, us) -> CostDerivatives:
         """Gradient and Gauss-Newton Hessian of J (exact when the velocity map is linear)."""
-        n, nq, nx, dt = self.horizon, self.model.nq, self.model.nx, self.model.dt
+        n, nq, nx, nu = self.horizon, self.model.nq, self.model.nx, self.model.nu
         vs, Jv = self.model.velocity_trajectory(xs[:n], self._velocity_input, jacobian=True)
-        eq = xs[:, :nq] - self.q_ref
-        ev = vs - self.v_ref[:n]
-        lx = np.zeros((n + 1, nx))
-        lx[:n, :nq] = 2.0 * dt * self._wq * eq[:n]
-        JvT_w = np.swapaxes(Jv, 1, 2) * (2.0 * dt * self._wv)  # (N, nx, nq)
-        lx[:n] += np.matmul(JvT_w, ev[:, :, None])[:, :, 0]
-        lx[n, :nq] = 2.0 * self._wf * eq[n]
-        lxx = np.zeros((n + 1, nx, nx))
-        np.matmul(JvT_w, Jv, out=lxx[:n])
-        idx = np.arange(nq)
-        lxx[:n, idx, idx] += 2.0 * dt * self._wq
-        lxx[n, idx, idx] += 2.0 * self._wf
-        lu = 2.0 * dt * self._wu * (us - self.u_ref)
-        luu = np.broadcast_to(2.0 * dt * np.diag(self._wu), (n, self.model.nu, self.model.nu))
-        lux = np.zeros((n, self.model.nu, nx))
-        return CostDerivatives(lx=lx, lu=lu, lxx=lxx, luu=np.ascontiguousarray(luu), lux=lux)
+        lx = np.empty((n + 1, nx))
+        lxx = np.empty((n + 1, nx, nx))
+        lu = np.empty((n, nu))
+        luu = np.empty((n, nu, nu))
+        _derivatives(
+            xs[:, :nq] - self.q_ref,
+            vs - self.v_ref[:n],
+            us - self.u_ref,
+            np.ascontiguousarray(Jv),
+            self._wq,
+            self._wv,
+            self._wu,
+            self._wf,
+            self.model.dt,
+            lx,
+            lxx,
+            lu,
+            luu,
+        )
+        return CostDerivatives(lx=lx, lu=lu, lxx=lxx, luu=luu, lux=np.zeros((n, nu, nx)))
+
+
+@njit(cache=True, fastmath=True)
+def _total(eq, ev, eu, wq, wv, wu, wf, dt):
+    """Eq. 67 from the errors: eq (N+1, nq), ev (N, nq), eu (N, nu)."""
+    n = eu.shape[0]
+    running = 0.0
+    for k in range(n):
+        for i in range(eq.shape[1]):
+            running += wq[i] * eq[k, i] * eq[k, i] + wv[i] * ev[k, i] * ev[k, i]
+        for j in range(eu.shape[1]):
+            running += wu[j] * eu[k, j] * eu[k, j]
+    terminal = 0.0
+    for i in range(eq.shape[1]):
+        terminal += wf[i] * eq[n, i] * eq[n, i]
+    return dt * running + terminal
+
+
+@njit(cache=True, fastmath=True)
+def _derivatives(eq, ev, eu, Jv, wq, wv, wu, wf, dt, lx, lxx, lu, luu):
+    """lx, lxx (N+1, ...) and lu, luu (N, ...) of eq. 67; Jv : (N, nq, nx) velocity Jacobians.
+
+    lx = 2 dt (W_q e_q + J_v' W_v e_v), lxx = 2 dt (W_q + J_v' W_v J_v) (Gauss-Newton),
+    terminal 2 W_f e_q; lu = 2 dt W_u e_u, luu = 2 dt W_u.
+    """
+    n, nq, nx, nu = eu.shape[0], eq.shape[1], Jv.shape[2], eu.shape[1]
+    lx[:, :] = 0.0
+    lxx[:, :, :] = 0.0
+    luu[:, :, :] = 0.0
+    for k in range(n):
+        for r in range(nq):
+            lx[k, r] += 2.0 * dt * wq[r] * eq[k, r]
+            lxx[k, r, r] += 2.0 * dt * wq[r]
+            c = 2.0 * dt * wv[r]
+            cr = c * ev[k, r]
+            for a in range(nx):
+                jra = Jv[k, r, a]
+                lx[k, a] += jra * cr
+                if jra != 0.0:
+                    cj = c * jra
+                    for b in range(nx):
+                        lxx[k, a, b] += cj * Jv[k, r, b]
+        for j in range(nu):
+            lu[k, j] = 2.0 * dt * wu[j] * eu[k, j]
+            luu[k, j, j] = 2.0 * dt * wu[j]
+    for r in range(nq):
+        lx[n, r] = 2.0 * wf[r] * eq[n, r]
+        lxx[n, r, r] = 2.0 * wf[r]
