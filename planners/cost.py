@@ -230,10 +230,9 @@ def _derivatives(eq, ev, eu, Jv, wq, wv, wu, wf, dt, lx, lxx, lu, luu):
             for a in range(nx):
                 jra = Jv[k, r, a]
                 lx[k, a] += jra * cr
-                if jra != 0.0:
-                    cj = c * jra
-                    for b in range(nx):
-                        lxx[k, a, b] += cj * Jv[k, r, b]
+                cj = c * jra
+                for b in range(nx):
+                    lxx[k, a, b] += cj * Jv[k, r, b]
         for j in range(nu):
             lu[k, j] = 2.0 * dt * wu[j] * eu[k, j]
             luu[k, j, j] = 2.0 * dt * wu[j]

@@ -15,9 +15,11 @@ so no conversion is needed). Joints, parent first, with the generalized coordina
                                      at the gimbal centre
 
 so x_l = x_v + L n, zero angles hang the load straight down, nq = nv = 7 and the crocoddyl
-state is x = [q, v] (14,). The cable joints are two revolute joints in series (pinocchio 4.0's
-JointModelUniversal gives wrong ABA and RNEA derivatives: measured 100 % error against
-finite differences, so it is not used).
+state is x = [q, v] (14,). The default parameters are SlungLoadPointMass's: M = 64 kg,
+m = 8.4 lb = 3.810 kg, L = 46 ft = 14.0208 m (the paper's rounded 14.021 m would put a state
+projected by SlungLoadPointMass 0.2 mm off the cable), g = 9.80665 m/s^2. The cable joints
+are two revolute joints in series (pinocchio 4.0's JointModelUniversal gives wrong ABA and
+RNEA derivatives: measured 100 % error against finite differences, so it is not used).
 
 Why the gimbal. The cost needs the load velocity in NED axes. A body that swings with the cable
 has a LOCAL linear velocity R^T xdot_l (cable axes) and a WORLD linear velocity
@@ -58,11 +60,12 @@ Cost mapping. The project's discrete cost (the paper's eq. 67, rectangle rule) i
 
 with q = [x_v, x_l], v their velocities. crocoddyl's ActivationModelWeightedQuad is
 1/2 sum w r^2 and IntegratedActionModelEuler multiplies the running cost by dt (the terminal
-model, dt = 0, reports its cost unscaled), so every activation gets the weights 2 w and every
-cost item weight 1. Residuals: ResidualModelFrameTranslation of the "vehicle" and "load" frames
-against qref (running and terminal), ResidualModelFrameVelocity in the LOCAL frame (both
-frames are world-aligned) against vref with zero weights on the angular part, and
-ResidualModelControl against u_trim = (0, 0, -(M + m) g).
+model, dt = 0, is called without u and reports its cost unscaled), so every activation gets
+the weights 2 w and every cost item weight 1. Residuals: ResidualModelFrameTranslation of
+the "vehicle" and "load" frames against qref (running and terminal),
+ResidualModelFrameVelocity in the LOCAL frame (both frames are world-aligned) against vref
+with zero weights on the angular part, and ResidualModelControl against
+u_trim = (0, 0, -(M + m) g).
 """
 
 from __future__ import annotations
@@ -76,6 +79,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from planners._validation import as_array, as_vector, positive
+from slung_env.units import FT, LB
 
 if TYPE_CHECKING:  # pragma: no cover
     import crocoddyl
@@ -83,6 +87,10 @@ if TYPE_CHECKING:  # pragma: no cover
 VEHICLE_FRAME = "vehicle"
 LOAD_FRAME = "load"
 WEIGHT_KEYS = {"position": 6, "velocity": 6, "control": 3, "terminal": 6}
+VEHICLE_MASS = 64.0  # [kg], as SlungLoadPointMass
+LOAD_MASS = 8.4 * LB  # [kg] = 3.8102 (8.4 lb), as SlungLoadPointMass
+CABLE_LENGTH = 46.0 * FT  # [m] = 14.0208 (46 ft; the paper rounds to 14.021), as SlungLoadPointMass
+GRAVITY = 9.80665  # [m/s^2], as SlungLoadPointMass
 RADIUS_OF_GYRATION = 0.1  # [m]; sets the (dynamically inert) rotational inertias, see above
 NQ = 7  # PX, PY, PZ, cable RX, RY, gimbal RY, RX
 NX = 2 * NQ
@@ -146,10 +154,10 @@ def _actuation_class():
 
 def slung_load_model(
     *,
-    vehicle_mass: float = 64.0,
-    load_mass: float = 3.810,
-    cable_length: float = 14.021,
-    gravity: float = 9.80665,
+    vehicle_mass: float = VEHICLE_MASS,
+    load_mass: float = LOAD_MASS,
+    cable_length: float = CABLE_LENGTH,
+    gravity: float = GRAVITY,
 ):
     """The pinocchio model of the slung load (joints and frames as in the module docstring).
 
@@ -185,7 +193,9 @@ def slung_load_model(
         joint = model.addJoint(joint, joint_model, identity, name)
     vehicle_joint = joint
     r2 = RADIUS_OF_GYRATION**2
-    model.appendBodyToJoint(vehicle_joint, pin.Inertia(M, np.zeros(3), M * r2 * np.eye(3)), identity)
+    model.appendBodyToJoint(
+        vehicle_joint, pin.Inertia(M, np.zeros(3), M * r2 * np.eye(3)), identity
+    )
     cable_x = model.addJoint(vehicle_joint, pin.JointModelRX(), identity, "cable_x")
     cable_y = model.addJoint(cable_x, pin.JointModelRY(), identity, "cable_y")
     at_load = pin.SE3(np.eye(3), np.array([0.0, 0.0, L]))
@@ -197,7 +207,7 @@ def slung_load_model(
     return model
 
 
-def cartesian_to_state(x_q: np.ndarray, x_v: np.ndarray, cable_length: float = 14.021):
+def cartesian_to_state(x_q: np.ndarray, x_v: np.ndarray, cable_length: float = CABLE_LENGTH):
     """Map Cartesian positions and velocities to the crocoddyl state, on the gimbal set.
 
     Parameters
@@ -233,7 +243,9 @@ def cartesian_to_state(x_q: np.ndarray, x_v: np.ndarray, cable_length: float = 1
     a = float(np.arctan2(-n[1], n[2]))
     ca, sa, cb, sb = np.cos(a), np.sin(a), np.cos(b), np.sin(b)
     if cb < 1e-9:
-        raise ValueError("x0_q: the cable is horizontal along x, where the cable angles are singular")
+        raise ValueError(
+            "x0_q: the cable is horizontal along x, where the cable angles are singular"
+        )
     dn_da = np.array([0.0, -ca * cb, -sa * cb])  # orthogonal to dn_db, |dn_da| = cos b
     dn_db = np.array([cb, sa * sb, -ca * sb])
     a_dot = float(rel_v @ dn_da) / cb**2
@@ -241,9 +253,11 @@ def cartesian_to_state(x_q: np.ndarray, x_v: np.ndarray, cable_length: float = 1
     return np.concatenate([q[:3], [a, b, -b, -a], v[:3], [a_dot, b_dot, -b_dot, -a_dot]])
 
 
-def _weights(weights: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+def _weights(weights) -> dict[str, np.ndarray]:
     if not isinstance(weights, dict):
-        raise ValueError(f"weights: expected a dict with keys {sorted(WEIGHT_KEYS)}")
+        if not all(hasattr(weights, key) for key in WEIGHT_KEYS):
+            raise ValueError(f"weights: expected a dict with keys {sorted(WEIGHT_KEYS)}")
+        weights = {key: getattr(weights, key) for key in WEIGHT_KEYS}
     if set(weights) != set(WEIGHT_KEYS):
         raise ValueError(f"weights: expected keys {sorted(WEIGHT_KEYS)}, got {sorted(weights)}")
     out = {}
@@ -262,10 +276,10 @@ def build_problem(
     v_ref: np.ndarray,
     weights: dict[str, np.ndarray],
     *,
-    vehicle_mass: float = 64.0,
-    load_mass: float = 3.810,
-    cable_length: float = 14.021,
-    gravity: float = 9.80665,
+    vehicle_mass: float = VEHICLE_MASS,
+    load_mass: float = LOAD_MASS,
+    cable_length: float = CABLE_LENGTH,
+    gravity: float = GRAVITY,
     dt: float = 0.1,
 ) -> crocoddyl.ShootingProblem:
     """Build the Euler shooting problem whose cost equals the project's discrete cost.
@@ -278,10 +292,10 @@ def build_problem(
     q_ref, v_ref : (N+1, 6) arrays
         Reference positions [m] and velocities [m/s] per knot; N = len(q_ref) - 1 >= 1.
         v_ref[N] is not used (no terminal velocity cost).
-    weights : dict
-        "position" wq (6,), "velocity" wv (6,), "control" wu (3,) and "terminal" wf (6,), all
-        >= 0, in the units that make each term of J [cost units]: [1/m^2 s], [s/m^2 s],
-        [1/N^2 s] per second of horizon and [1/m^2] for the terminal term.
+    weights : dict or planners.cost.TrackingWeights
+        "position" wq (6,) [1/m^2], "velocity" wv (6,) [s^2/m^2], "control" wu (3,) [1/N^2]
+        and "terminal" wf (6,) [1/m^2], all >= 0, SI, as in `planners.cost.TrackingWeights`
+        (whose attributes of the same names are accepted too).
     vehicle_mass, load_mass : float
         M, m [kg].
     cable_length : float

@@ -32,6 +32,7 @@ from planners.model_loop import run_on_model
 from planners.systems import SlungLoadPointMass
 from planners.variational import MidpointVI
 from slung_env.maneuvers import Kick, make_maneuver
+from slung_env.plotting import pyplot, save_figure
 from slung_env.units import FT
 
 PAPER_TIME_STEPS = (0.05, 0.1, 0.2, 0.3)  # [s]; the set around the paper's 0.1 s
@@ -133,11 +134,7 @@ def format_table(rows: list[DtStudyRow]) -> str:
 
 
 def plot(rows: list[DtStudyRow], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
     panels = [
         ("prediction_error", "open-loop prediction error over 12 s [m]", True),
@@ -158,10 +155,7 @@ def plot(rows: list[DtStudyRow], path: Path) -> None:
         ax.grid(alpha=0.3, which="both")
     axes[0].legend()
     fig.suptitle("VI-DDP vs Euler-DDP on the guidance model (plant: VI at 1 ms, true state)")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def main(argv: list[str] | None = None) -> int:

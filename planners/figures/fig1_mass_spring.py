@@ -19,6 +19,7 @@ import numpy as np
 from planners.euler import EulerDiscretization
 from planners.systems import MassSpring
 from planners.variational import MidpointVI
+from slung_env.plotting import pyplot, save_figure
 
 PAPER_TIME_STEPS = (0.005, 0.05)  # [s], Fig. 1 (a) and (b)
 
@@ -59,11 +60,7 @@ def simulate(dt: float, t_end: float, system: MassSpring | None = None) -> Fig1R
 
 def plot(runs: list[Fig1Run], path: Path) -> None:
     """Write the figure: one panel per time step."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, axes = plt.subplots(1, len(runs), figsize=(6 * len(runs), 4), sharey=True)
     for ax, run, label in zip(np.atleast_1d(axes), runs, "abcdefgh", strict=False):
         ax.plot(run.t, run.q_vi, "-", color="C0", lw=1.6, label="variational integrator")
@@ -79,10 +76,7 @@ def plot(runs: list[Fig1Run], path: Path) -> None:
     np.atleast_1d(axes)[0].set_ylabel("q [m]")
     np.atleast_1d(axes)[0].legend(loc="upper left", fontsize=8)
     fig.suptitle("Fig. 1: mass-spring (m = 1 kg, k = 5 N/m), q(0) = 0, qdot(0) = 1 m/s")
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
 
 
 def main(argv: list[str] | None = None) -> int:
