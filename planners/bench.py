@@ -4,6 +4,9 @@
 horizon rollout and linearization, the single-point public calls, and the generic Newton path
 of the VI as a reference for the compiled closed form, VI against Euler.
 
+`world` (slung_env.sim.bench): the world's real-time factor with the reference controller in
+the loop, against the number of cable segments.
+
 `guidance`: one guidance cycle (N = 120, dt = 0.1 s, up to 5 DDP iterations with the Armijo
 search) for VI-DDP and Euler-DDP, and crocoddyl's FDDP on the equivalent problem when the
 optional `bench` extra is installed.
@@ -13,6 +16,7 @@ over repeats. Speed is reported, never asserted.
 
     slung-bench integrators --repeats 30
     slung-bench guidance
+    slung-bench world
 """
 
 from __future__ import annotations
@@ -200,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "which",
         nargs="?",
-        choices=("integrators", "guidance", "all"),
+        choices=("integrators", "guidance", "world", "all"),
         default="all",
         help="which benchmark (default: all)",
     )
@@ -212,6 +216,10 @@ def main(argv: list[str] | None = None) -> int:
         print(format_table(integrator_benchmark(repeats=args.repeats)))
     if args.which in ("guidance", "all"):
         print(format_guidance_table(guidance_benchmark(repeats=args.repeats)))
+    if args.which in ("world", "all"):
+        from slung_env.sim.bench import format_world_table, world_benchmark
+
+        print(format_world_table(world_benchmark(repeats=min(args.repeats, 5))))
     return 0
 
 

@@ -28,7 +28,7 @@ from tqdm import tqdm
 from planners.cost import TrackingCost, TrackingWeights
 from planners.ddp import DDP, DDPSettings
 from planners.guidance import DISCRETIZATIONS, DDPGuidance
-from planners.model_loop import run_on_model
+from planners.model_loop import closed_loop_cost, run_on_model
 from planners.systems import SlungLoadPointMass
 from planners.variational import MidpointVI
 from slung_env.maneuvers import Kick, make_maneuver
@@ -91,7 +91,9 @@ def closed_loop(discretization: str, dt: float) -> dict[str, float]:
     late = trace.window(KICK_TIME + 25.0, KICK_TIME + 35.0)
     cycles = trace.compute_time[1:]  # the first call may include compilation
     return {
-        "closed_loop_cost": trace.cost(TrackingWeights.paper(), SlungLoadPointMass().trim_force),
+        "closed_loop_cost": closed_loop_cost(
+            trace, TrackingWeights.paper(), SlungLoadPointMass().trim_force
+        ),
         "peak_excursion_ft": float(np.max(np.abs(trace.load_error[:, 0]))) / FT,
         "late_swing_ft": float(np.max(np.abs(trace.load_error[late, 0]))) / FT,
         "cycle_ms_median": 1e3 * float(np.median(cycles)),

@@ -30,6 +30,7 @@ from typing import Any, Literal, NamedTuple, get_args
 import numpy as np
 from numpy.typing import ArrayLike
 
+from slung_env._validation import vector3
 from slung_env.units import FT, LB
 
 __all__ = [
@@ -83,20 +84,6 @@ def _nonnegative(name: str, value: Any) -> float:
     if isinstance(value, bool) or not (math.isfinite(v) and v >= 0.0):
         raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
     return v
-
-
-def _vector3(name: str, value: Any) -> np.ndarray:
-    """Return `value` as a read-only finite float64 array of shape (3,), else raise ValueError."""
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: must be 3 finite numbers, got {value!r}") from None
-    if arr.shape != (3,):
-        raise ValueError(f"{name}: expected shape (3,), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: must be finite, got {arr}")
-    arr.setflags(write=False)
-    return arr
 
 
 def _times(t: ArrayLike) -> np.ndarray:
@@ -223,7 +210,7 @@ class HoverReference(_ValueEquality, Reference):
     position: np.ndarray  # (3,) [m] NED load position; Sec. 7 (Maneuver 1)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "position", _vector3("position", self.position))
+        object.__setattr__(self, "position", vector3("position", self.position))
 
     @property
     def t_end(self) -> float:
@@ -275,7 +262,7 @@ class WaypointReference(_ValueEquality, Reference):
     _cruise_time: float = field(init=False, repr=False, compare=False)  # [s] at peak speed
 
     def __post_init__(self) -> None:
-        start, end = _vector3("start", self.start), _vector3("end", self.end)
+        start, end = vector3("start", self.start), vector3("end", self.end)
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "end", end)
         object.__setattr__(self, "t_start", _nonnegative("t_start", self.t_start))
@@ -407,7 +394,7 @@ class SmoothWaypointReference(_ValueEquality, Reference):
     _base_time: float = field(init=False, repr=False, compare=False)  # [s] unfiltered motion
 
     def __post_init__(self) -> None:
-        start, end = _vector3("start", self.start), _vector3("end", self.end)
+        start, end = vector3("start", self.start), vector3("end", self.end)
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "end", end)
         object.__setattr__(self, "t_start", _nonnegative("t_start", self.t_start))
@@ -515,7 +502,7 @@ class CircleReference(_ValueEquality, Reference):
     centre: np.ndarray = field(init=False, compare=False)  # (3,) [m] NED centre
 
     def __post_init__(self) -> None:
-        start = _vector3("start", self.start)
+        start = vector3("start", self.start)
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "radius", _positive("radius", self.radius))
         object.__setattr__(self, "period", _positive("period", self.period))
@@ -584,7 +571,7 @@ class Kick(_ValueEquality):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "time", _nonnegative("time", self.time))
-        object.__setattr__(self, "velocity", _vector3("velocity", self.velocity))
+        object.__setattr__(self, "velocity", vector3("velocity", self.velocity))
 
 
 @dataclass(frozen=True, eq=False)
@@ -779,7 +766,7 @@ class Task(_ValueEquality):
                 f"got {self.guidance_period!r}"
             )
         object.__setattr__(self, "guidance_period", period)
-        offset = _vector3("attachment_offset", self.attachment_offset)
+        offset = vector3("attachment_offset", self.attachment_offset)
         object.__setattr__(self, "attachment_offset", offset)
 
     @classmethod

@@ -1,0 +1,1 @@
+"""The world simulator: vehicle, flight controller, cable, load, wind, stepper."""
