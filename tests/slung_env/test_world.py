@@ -262,3 +262,63 @@ def test_a_push_on_the_vehicle_is_recovered():
     assert np.linalg.norm(truth.vehicle_position - start) < 0.3
     with pytest.raises(ValueError, match="velocity_change"):
         world.push_vehicle([np.nan, 0.0, 0.0])
+
+
+def test_command_transport_delay_shifts_the_response():
+    # A 2 m step north: with a 0.3 s delay the vehicle starts moving 0.3 s later.
+    def first_motion(delay):
+        world = World(WorldParams(command_delay=delay))
+        start = world.truth().vehicle_position.copy()
+        command = np.concatenate([start + np.array([2.0, 0.0, 0.0]), np.zeros(6)])
+        for _ in range(30):
+            truth = world.step(command, 0.05)
+            if truth.vehicle_position[0] - start[0] > 0.01:
+                return truth.time
+        return np.inf
+
+    assert first_motion(0.3) - first_motion(0.0) == pytest.approx(0.3, abs=0.051)
+    with pytest.raises(ValueError, match="command_delay"):
+        WorldParams(command_delay=-0.1)
+
+
+def test_swing_angles_and_rates_follow_the_geometry():
+    world = held_world()
+    hold = np.concatenate([world.truth().vehicle_position, np.zeros(6)])
+    world.set_load_velocity([1.0, 0.6, 0.0])
+    previous = None
+    for _ in range(40):
+        truth = world.step(hold, 0.01)
+        d = truth.load_position - truth.hook_position
+        theta, phi = truth.swing_angles
+        r = np.linalg.norm(d)
+        # Sec. 5.1: R_l - R_h = r (sin theta cos phi, sin phi, cos theta cos phi)
+        np.testing.assert_allclose(
+            d,
+            r * np.array([np.sin(theta) * np.cos(phi), np.sin(phi), np.cos(theta) * np.cos(phi)]),
+            atol=1e-12,
+        )
+        if previous is not None:
+            rates = (truth.swing_angles - previous[0]) / 0.01
+            np.testing.assert_allclose(rates, 0.5 * (truth.swing_rates + previous[1]), atol=2e-3)
+        previous = (truth.swing_angles.copy(), truth.swing_rates.copy())
+    assert abs(truth.swing_angles[0]) > 0.02 and abs(truth.swing_angles[1]) > 0.01
+
+
+def test_steady_wind_deflects_the_load_downwind():
+    # A 10 m/s wind towards east on a held hook: the line leans downwind until drag balances
+    # weight. Bucket drag alone, 1/2 rho C_c D H U^2 = 2.57 N against 37.4 N of weight, gives
+    # atan(2.57 / 37.4) = 3.9 degrees. The line's drag area (14 m x 6.4 mm x 1.2) is 2.5 times
+    # the bucket's and, spread along the line, adds about half its effect: atan(5.9 / 37.4) =
+    # 8.9 degrees expected, 8.45 measured.
+    world = World(
+        WorldParams(vehicle_mode="held", wind=WindParams(speed=10.0, direction=np.pi / 2))
+    )
+    hold = np.concatenate([world.truth().vehicle_position, np.zeros(6)])
+    truth = world.step(hold, 40.0)
+    d = truth.load_position - truth.hook_position
+    lean = np.degrees(np.arctan2(d[1], d[2]))
+    bucket_only = np.degrees(
+        np.arctan(0.5 * 1.225 * 0.7 * 0.24 * 0.25 * 100.0 / (world.params.load.mass * 9.80665))
+    )
+    assert bucket_only < lean < 3.0 * bucket_only
+    assert abs(d[0]) < 0.05 * abs(d[1])  # east, not north
