@@ -22,6 +22,7 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
+from slung_env.frames import quaternion_to_matrix
 from slung_env.observation import split_action
 from slung_env.sim.cable import AIR_DENSITY, CableParams, chain_forces
 from slung_env.sim.flight_controller import FC_STATE_SIZE, FlightControllerParams, fc_compute
@@ -91,6 +92,7 @@ class Truth:
     cable_tension: np.ndarray  # (n,) [N] per segment, hook first
     swing_angles: np.ndarray  # (2,) theta_w, phi_w [rad] of hook -> load (Sec. 5.1)
     swing_rates: np.ndarray  # (2,) [rad/s]
+    vehicle_force: np.ndarray  # (3,) [N] rotor thrust vector, NED (eq. 67's u on the world)
 
     @property
     def hook_tension(self) -> float:
@@ -312,6 +314,11 @@ class World:
         self._xl[:3] = load_position
         self._xl[6] = 1.0
         self._fc_state = np.zeros(FC_STATE_SIZE)
+        if p.controller.adaptive:
+            # start the observer at its steady state (d_hat = z at rest): the line's pull
+            # beyond any known feedforward, per unit vehicle mass, downward
+            unknown = line_weight - p.controller.load_weight_feedforward
+            self._fc_state[2] = unknown / p.vehicle.mass
         self._time = 0.0
         self._ticks = 0
         self._last_acceleration = np.zeros(3)
@@ -453,6 +460,7 @@ class World:
             cable_tension=self._tensions.copy(),
             swing_angles=np.array([theta, phi]),
             swing_rates=np.array([thetadot, phidot]),
+            vehicle_force=-xv[13] * quaternion_to_matrix(xv[6:10])[:, 2],
         )
 
     def mechanical_energy(self) -> float:

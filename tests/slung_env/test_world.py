@@ -322,3 +322,12 @@ def test_steady_wind_deflects_the_load_downwind():
     )
     assert bucket_only < lean < 3.0 * bucket_only
     assert abs(d[0]) < 0.05 * abs(d[1])  # east, not north
+
+
+def test_rotor_force_holds_vehicle_and_load_at_hover():
+    world = World()
+    command = np.concatenate([world.truth().vehicle_position, np.zeros(6)])
+    truth = world.step(command, 2.0)
+    p = world.params
+    weight = (p.vehicle.mass + p.load.mass + p.cable.mass) * p.gravity
+    np.testing.assert_allclose(truth.vehicle_force, [0.0, 0.0, -weight], rtol=2e-3, atol=0.5)
