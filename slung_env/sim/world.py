@@ -105,6 +105,26 @@ class Truth:
         return bool(np.any(self.cable_tension <= 0.0))
 
 
+@dataclass(frozen=True)
+class TickSamples:
+    """Samples at the end of every flight-control period of the last `World.step`.
+
+    times : (ticks,) [s]; hook_velocity : (ticks, 3) [m/s] NED; vehicle_attitude : (ticks, 4);
+    hook_velocity_before : (3,) the hook velocity at the start of the step; period [s].
+    """
+
+    times: np.ndarray
+    hook_velocity: np.ndarray
+    vehicle_attitude: np.ndarray
+    hook_velocity_before: np.ndarray
+    period: float
+
+    def hook_acceleration(self) -> np.ndarray:
+        """(ticks, 3) mean hook acceleration over each period [m/s^2], NED."""
+        velocities = np.vstack([self.hook_velocity_before, self.hook_velocity])
+        return np.diff(velocities, axis=0) / self.period
+
+
 @njit(cache=True)
 def _advance_ticks(
     xv,
@@ -132,6 +152,8 @@ def _advance_ticks(
     tensions,
     R,
     acceleration,
+    tick_hook_velocity,
+    tick_attitude,
 ):
     """Fly len(commands) flight-control periods: at each, the flight controller turns the
     command (9,) into rotor commands that `_advance` holds over `substeps` physics steps.
@@ -175,6 +197,11 @@ def _advance_ticks(
             return status, tick
         for i in range(3):
             acceleration[i] = (xv[3 + i] - v_before[i]) / control_period
+        hv = hook_velocity(xv, pveh)
+        for i in range(3):
+            tick_hook_velocity[tick, i] = hv[i]
+        for i in range(4):
+            tick_attitude[tick, i] = xv[6 + i]
     return 0, -1
 
 
@@ -327,6 +354,8 @@ class World:
         self._wind = WindField(p.wind, np.random.default_rng(seed))
         self._wind_now = np.zeros(3)
         self._tensions[:] = below * g
+        self._hook_velocity_before = np.zeros(3)
+        self.last_ticks: TickSamples | None = None
         return self.truth()
 
     # -- disturbances -----------------------------------------------------------------------
@@ -386,6 +415,8 @@ class World:
             )
         else:  # no turbulence: the steady wind, without running the filters
             winds = np.tile(p.wind.steady_velocity, (ticks, 1))
+        hook_velocities = np.empty((ticks, 3))
+        attitudes = np.empty((ticks, 4))
         status, tick = _advance_ticks(
             self._xv,
             self._pveh,
@@ -412,6 +443,8 @@ class World:
             self._tensions,
             self._R,
             self._last_acceleration,
+            hook_velocities,
+            attitudes,
         )
         if status:
             self._ticks += tick + 1
@@ -419,9 +452,18 @@ class World:
             raise SimulationError(
                 f"t = {self._time:.3f} s: {PART_NAMES[status - 1]} became non-finite"
             )
+        t0 = self._time
         self._ticks += ticks
         self._time = self._ticks * self.control_period
         self._wind_now = winds[-1]
+        self.last_ticks = TickSamples(
+            times=t0 + self.control_period * np.arange(1, ticks + 1),
+            hook_velocity=hook_velocities,
+            vehicle_attitude=attitudes,
+            hook_velocity_before=self._hook_velocity_before,
+            period=self.control_period,
+        )
+        self._hook_velocity_before = hook_velocities[-1].copy()
         return self.truth()
 
     # -- the truth --------------------------------------------------------------------------

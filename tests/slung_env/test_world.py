@@ -331,3 +331,17 @@ def test_rotor_force_holds_vehicle_and_load_at_hover():
     p = world.params
     weight = (p.vehicle.mass + p.load.mass + p.cable.mass) * p.gravity
     np.testing.assert_allclose(truth.vehicle_force, [0.0, 0.0, -weight], rtol=2e-3, atol=0.5)
+
+
+def test_tick_samples_give_the_hook_acceleration_at_the_control_rate():
+    world = World()
+    start = world.truth()
+    command = np.concatenate([start.vehicle_position + np.array([3.0, 0.0, 0.0]), np.zeros(6)])
+    truth = world.step(command, 0.5)
+    ticks = world.last_ticks
+    assert ticks.times.shape == (50,) and ticks.times[-1] == pytest.approx(truth.time)
+    np.testing.assert_allclose(ticks.hook_velocity[-1], truth.hook_velocity)
+    # the mean accelerations integrate back to the velocity change over the step
+    change = np.sum(ticks.hook_acceleration(), axis=0) * world.control_period
+    np.testing.assert_allclose(change, truth.hook_velocity - start.hook_velocity, atol=1e-12)
+    assert np.max(np.abs(ticks.hook_acceleration()[:, 0])) > 0.5  # it is accelerating north
