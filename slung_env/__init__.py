@@ -3,3 +3,23 @@
 Never imports `planners` or `agents`; controllers are found through the entry-point group
 `slung_env.controllers` (see DESIGN.md).
 """
+
+from gymnasium.envs.registration import register
+
+from slung_env.maneuvers import MANEUVER_DEFAULTS
+
+GUIDANCE_PERIOD = 0.1  # [s], Sec. 6.1
+
+register(id="SlungLoad-v0", entry_point="slung_env.env:SlungLoadEnv")  # maneuver= keyword
+for _name, _id in (
+    ("hover", "SlungLoadHover-v0"),
+    ("waypoint", "SlungLoadWaypoint-v0"),
+    ("circle", "SlungLoadCircle-v0"),
+    ("waypoint_smooth", "SlungLoadWaypointSmooth-v0"),
+):
+    register(
+        id=_id,
+        entry_point="slung_env.env:SlungLoadEnv",
+        max_episode_steps=round(MANEUVER_DEFAULTS[_name].duration / GUIDANCE_PERIOD),
+        kwargs={"maneuver": _name},
+    )

@@ -1,0 +1,285 @@
+"""SlungLoadEnv: the slung-load benchmark as a Gymnasium environment.
+
+## Description
+A GTMax-class helicopter carries a 3.81 kg bucket on a 14 m nylon line (De La Torre,
+Theodorou and Johnson, Secs. 4, 7). Each step is one guidance period (0.1 s): the agent
+commands the vehicle trajectory that the vehicle's flight controller tracks (the paper's
+Fig. 7 architecture), and the world advances its 6-DOF vehicle, flexible line, rigid bucket
+and wind (`slung_env.sim`).
+
+## Action Space
+`Box(9,)` float64: the vehicle's commanded position [m], velocity [m/s] and acceleration
+[m/s^2], NED, valid at the observation's time (the flight controller holds it over the step
+with its acceleration). Velocity and acceleration beyond the flight controller's limits are
+saturated and counted in `info["saturated"]`; a non-finite entry raises ValueError.
+
+## Observation Space
+`Dict` of float64 Boxes (see `slung_env.observation` for the keys controllers share):
+
+| key | shape | Type (Unit) | frame |
+|---|---|---|---|
+| time | (1,) | time since reset (s) | - |
+| vehicle_position | (3,) | navigation solution (m) | NED |
+| vehicle_velocity | (3,) | navigation solution (m/s) | NED |
+| vehicle_acceleration | (3,) | navigation solution (m/s^2) | NED |
+| vehicle_attitude | (4,) | unit quaternion body -> NED (-) | - |
+| load_position, load_velocity | (3,) | load estimate (m, m/s) | NED |
+| swing_angles, swing_rates | (2,) | theta_w, phi_w of Sec. 5.1 (rad, rad/s) | - |
+| reference_position | (4, 3) | load reference now, 1, 2, 4 s ahead (m) | NED |
+| reference_velocity | (4, 3) | the same (m/s) | NED |
+
+With `observation_mode="true"` the navigation solution and the load estimate are the truth
+(the paper's error-free Sec. 7.3). The truth is always in `info["truth"]`, never in the
+observation otherwise.
+
+## Rewards
+reward = -(l(t) + l(t + dt)) / 2 * dt with l the running cost of eq. 67 on the TRUE state,
+`slung_env.objective`, paper weights read in ft and lbf; the terms are in `info["cost"]`.
+
+## Starting State
+Hovering with the load at rest at the maneuver's first reference point.
+
+## Episode End
+Termination: ground contact of the vehicle or the load (z >= 0), or a non-finite state
+(`info["failure"]` says which). Truncation: the end of the maneuver (`max_episode_steps` of
+the registered ids).
+
+## Arguments
+maneuver ("hover", "waypoint", "circle", "waypoint_smooth"), kicks (override the maneuver's),
+wind_speed [m/s], wind_direction [rad], turbulence ("none", "light", "moderate", "severe"),
+observation_mode ("true" now; "camera", "synthetic" with the sensing layer),
+guidance_period [s], world (a `WorldParams`).
+
+## Version History
+- v0: first version.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, ClassVar, Literal
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from slung_env.controllers import ControllerBase
+from slung_env.maneuvers import MANEUVER_NAMES, Kick, Task, make_maneuver
+from slung_env.objective import TrackingWeights, running_cost_terms
+from slung_env.observation import (
+    LOAD_POSITION,
+    LOAD_VELOCITY,
+    TIME,
+    VEHICLE_ACCELERATION,
+    VEHICLE_ATTITUDE,
+    VEHICLE_POSITION,
+    VEHICLE_VELOCITY,
+    split_action,
+)
+from slung_env.sim.wind import WindParams
+from slung_env.sim.world import SimulationError, Truth, World, WorldParams
+
+ObservationMode = Literal["true"]
+OBSERVATION_MODES = ("true",)
+LOOKAHEAD = np.array([0.0, 1.0, 2.0, 4.0])  # [s] reference samples in the observation
+SWING_ANGLES = "swing_angles"
+SWING_RATES = "swing_rates"
+REFERENCE_POSITION = "reference_position"
+REFERENCE_VELOCITY = "reference_velocity"
+POSITION_BOUND = 1e4  # [m] the commanded-position box; far beyond any maneuver
+
+
+class SlungLoadEnv(gym.Env):
+    """See the module docstring (the spec)."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 10}
+
+    def __init__(
+        self,
+        maneuver: str = "hover",
+        *,
+        kicks: tuple[Kick, ...] | None = None,
+        wind_speed: float = 0.0,
+        wind_direction: float = 0.0,
+        turbulence: str = "none",
+        observation_mode: ObservationMode = "true",
+        guidance_period: float = 0.1,
+        world: WorldParams | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        if maneuver not in MANEUVER_NAMES:
+            raise ValueError(f"maneuver: unknown {maneuver!r}; known: {', '.join(MANEUVER_NAMES)}")
+        if observation_mode not in OBSERVATION_MODES:
+            raise ValueError(
+                f"observation_mode: must be one of {OBSERVATION_MODES}, got {observation_mode!r}"
+            )
+        if render_mode is not None:
+            raise ValueError(f"render_mode: none available yet, got {render_mode!r}")
+        overrides = {} if kicks is None else {"kicks": tuple(kicks)}
+        self.maneuver = make_maneuver(maneuver, **overrides)
+        base = world or WorldParams()
+        wind = WindParams(speed=wind_speed, direction=wind_direction, turbulence=turbulence)
+        self.world_params = dataclasses.replace(base, wind=wind)
+        ticks = guidance_period * self.world_params.controller.rate
+        if not (guidance_period > 0 and abs(ticks - round(ticks)) < 1e-9 and round(ticks) >= 1):
+            raise ValueError(
+                f"guidance_period: must be a positive multiple of the flight controller's "
+                f"period {1 / self.world_params.controller.rate} s, got {guidance_period!r}"
+            )
+        self.guidance_period = float(guidance_period)
+        self.observation_mode = observation_mode
+        self.render_mode = render_mode
+        p = self.world_params
+        self.task = Task.from_maneuver(
+            self.maneuver,
+            vehicle_mass=p.vehicle.mass,
+            load_mass=p.load.mass,
+            # the guidance model's load point is the bucket's centre of mass
+            cable_length=p.cable.length + p.load.attachment_height,
+            gravity=p.gravity,
+            guidance_period=self.guidance_period,
+            attachment_offset=p.vehicle.hook_offset,
+        )
+        self.weights = TrackingWeights.paper()
+        self._trim = np.array([0.0, 0.0, -(p.vehicle.mass + p.load.mass) * p.gravity])
+        fc = p.controller
+        self._velocity_limit = fc.max_speed
+        self._acceleration_limit = p.gravity * np.tan(fc.max_tilt)
+        box3 = spaces.Box(-np.inf, np.inf, (3,), np.float64)
+        self.observation_space = spaces.Dict(
+            {
+                TIME: spaces.Box(0.0, np.inf, (1,), np.float64),
+                VEHICLE_POSITION: box3,
+                VEHICLE_VELOCITY: box3,
+                VEHICLE_ACCELERATION: box3,
+                VEHICLE_ATTITUDE: spaces.Box(-1.0, 1.0, (4,), np.float64),
+                LOAD_POSITION: box3,
+                LOAD_VELOCITY: box3,
+                SWING_ANGLES: spaces.Box(-np.pi, np.pi, (2,), np.float64),
+                SWING_RATES: spaces.Box(-np.inf, np.inf, (2,), np.float64),
+                REFERENCE_POSITION: spaces.Box(-np.inf, np.inf, (LOOKAHEAD.size, 3), np.float64),
+                REFERENCE_VELOCITY: spaces.Box(-np.inf, np.inf, (LOOKAHEAD.size, 3), np.float64),
+            }
+        )
+        high = np.concatenate(
+            [
+                np.full(3, POSITION_BOUND),
+                np.full(3, 3 * self._velocity_limit),
+                np.full(3, 3 * self._acceleration_limit),
+            ]
+        )
+        self.action_space = spaces.Box(-high, high, (9,), np.float64)
+        self._world: World | None = None
+        self._truth: Truth | None = None
+        self._kicks: list[Kick] = []
+
+    @property
+    def dt(self) -> float:
+        """The control step [s] (one guidance period)."""
+        return self.guidance_period
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        world_seed = int(self.np_random.integers(0, 2**31 - 1))
+        self._world = World(self.world_params, seed=world_seed)
+        self._truth = self._world.reset(self.task.load_reference(0.0).position, seed=world_seed)
+        self._kicks = list(self.maneuver.kicks)
+        self._apply_kicks()
+        info = {"task": self.task, "truth": dataclasses.asdict(self._truth)}
+        return self._observation(self._truth), info
+
+    def step(self, action):
+        if self._world is None:
+            raise RuntimeError("step: call reset() first")
+        position, velocity, acceleration = split_action(action)
+        command, saturated = self._saturate(position, velocity, acceleration)
+        before = self._running_cost(self._truth)
+        failure = ""
+        try:
+            truth = self._world.step(command, self.guidance_period)
+        except SimulationError as err:
+            failure = str(err)
+            truth = self._truth
+        self._truth = truth
+        self._apply_kicks()
+        after = self._running_cost(self._truth)
+        terms = {k: 0.5 * (before[k] + after[k]) * self.guidance_period for k in before}
+        reward = -float(sum(terms.values()))
+        ground = bool(self._truth.vehicle_position[2] >= 0 or self._truth.load_position[2] >= 0)
+        terminated = bool(failure) or ground
+        if ground and not failure:
+            failure = "ground contact"
+        if failure:
+            reward = -float(np.abs(reward)) if np.isfinite(reward) else -1e6
+        info = {
+            "truth": dataclasses.asdict(self._truth),
+            "cost": terms,
+            "saturated": saturated,
+            "failure": failure,
+            "cable_tension": self._truth.cable_tension,
+            "slack": self._truth.slack,
+        }
+        truncated = not terminated and self._truth.time >= self.task.episode_length - 1e-9
+        return self._observation(self._truth), reward, terminated, truncated, info
+
+    # -- pieces -----------------------------------------------------------------------------
+
+    def _apply_kicks(self) -> None:
+        while self._kicks and self._kicks[0].time <= self._truth.time + 1e-9:
+            self._world.set_load_velocity(self._kicks.pop(0).velocity)
+            self._truth = self._world.truth()
+
+    def _saturate(self, position, velocity, acceleration):
+        v_norm = float(np.linalg.norm(velocity))
+        a_norm = float(np.linalg.norm(acceleration[:2]))
+        saturated = 0
+        if v_norm > self._velocity_limit:
+            velocity = velocity * (self._velocity_limit / v_norm)
+            saturated += 1
+        if a_norm > self._acceleration_limit:
+            acceleration = acceleration.copy()
+            acceleration[:2] *= self._acceleration_limit / a_norm
+            saturated += 1
+        position = np.clip(position, -POSITION_BOUND, POSITION_BOUND)
+        return np.concatenate([position, velocity, acceleration]), saturated
+
+    def _running_cost(self, truth: Truth) -> dict[str, float]:
+        ref_v, ref_l = self.task.vehicle_reference(truth.time), self.task.load_reference(truth.time)
+        q = np.concatenate([truth.vehicle_position, truth.load_position])
+        v = np.concatenate([truth.vehicle_velocity, truth.load_velocity])
+        q_ref = np.concatenate([ref_v.position, ref_l.position])
+        v_ref = np.concatenate([ref_v.velocity, ref_l.velocity])
+        terms = running_cost_terms(
+            self.weights, q - q_ref, v - v_ref, truth.vehicle_force - self._trim
+        )
+        return {k: float(val) for k, val in terms.items()}
+
+    def _observation(self, truth: Truth) -> dict[str, np.ndarray]:
+        ref = self.task.load_reference(truth.time + LOOKAHEAD)
+        return {
+            TIME: np.array([truth.time]),
+            VEHICLE_POSITION: truth.vehicle_position.copy(),
+            VEHICLE_VELOCITY: truth.vehicle_velocity.copy(),
+            VEHICLE_ACCELERATION: truth.vehicle_acceleration.copy(),
+            VEHICLE_ATTITUDE: np.clip(truth.vehicle_attitude, -1.0, 1.0),
+            LOAD_POSITION: truth.load_position.copy(),
+            LOAD_VELOCITY: truth.load_velocity.copy(),
+            SWING_ANGLES: truth.swing_angles.copy(),
+            SWING_RATES: truth.swing_rates.copy(),
+            REFERENCE_POSITION: np.asarray(ref.position, dtype=np.float64),
+            REFERENCE_VELOCITY: np.asarray(ref.velocity, dtype=np.float64),
+        }
+
+
+def run_controller(env: SlungLoadEnv, controller: ControllerBase, seed: int = 0):
+    """One episode of `controller` in `env`; returns (observations, rewards, infos) lists."""
+    obs, info = env.reset(seed=seed)
+    controller.reset(info["task"], obs, info)
+    observations, rewards, infos = [obs], [], [info]
+    while True:
+        obs, reward, terminated, truncated, info = env.step(controller.act(obs, info))
+        observations.append(obs)
+        rewards.append(reward)
+        infos.append(info)
+        if terminated or truncated:
+            return observations, rewards, infos

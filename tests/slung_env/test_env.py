@@ -1,0 +1,113 @@
+"""SlungLoadEnv: the Gymnasium API to the letter, and controllers through it."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import slung_env  # noqa: F401  (registers the ids)
+from slung_env.controllers import make_controller
+from slung_env.env import SlungLoadEnv, run_controller
+from slung_env.units import FT
+
+IDS = [
+    "SlungLoadHover-v0",
+    "SlungLoadWaypoint-v0",
+    "SlungLoadCircle-v0",
+    "SlungLoadWaypointSmooth-v0",
+]
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
+@pytest.mark.parametrize("env_id", [*IDS, "SlungLoad-v0"])
+def test_check_env_passes_on_every_registered_id(env_id):
+    env = gym.make(env_id)
+    check_env(env.unwrapped, skip_render_check=True)
+    if env_id != "SlungLoad-v0":
+        steps = round(env.unwrapped.maneuver.duration / env.unwrapped.dt)
+        assert env.spec.max_episode_steps == steps
+
+
+def rollout(env, seed, steps=40):
+    obs, _ = env.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(steps):
+        action = np.concatenate(
+            [obs["vehicle_position"] + rng.normal(0, 0.5, 3), rng.normal(0, 0.5, 3), np.zeros(3)]
+        )
+        obs, reward, _terminated, _truncated, _info = env.step(action)
+        assert env.observation_space.contains(obs)
+        out.append((obs["load_position"].copy(), reward))
+    return out
+
+
+def test_seeded_episodes_are_reproducible_bit_for_bit():
+    env = SlungLoadEnv("circle", turbulence="light", wind_speed=3.0)
+    a, b, c = rollout(env, 3), rollout(env, 3), rollout(env, 4)
+    for (pa, ra), (pb, rb) in zip(a, b, strict=True):
+        np.testing.assert_array_equal(pa, pb)
+        assert ra == rb
+    assert not np.array_equal(a[-1][0], c[-1][0])
+
+
+def test_reward_is_minus_the_eq67_cost_with_terms_in_info():
+    env = SlungLoadEnv("hover")
+    obs, _ = env.reset(seed=0)
+    hold = np.concatenate([obs["vehicle_position"], np.zeros(6)])
+    for _ in range(120):  # through the 5 ft/s kick at 10 s
+        obs, reward, *_, info = env.step(hold)
+        assert reward == pytest.approx(-sum(info["cost"].values()))
+        assert set(info["cost"]) == {"position", "velocity", "control"}
+    assert reward < -1.0  # the kicked load is far from its reference
+
+
+def test_bad_actions_and_arguments():
+    env = SlungLoadEnv("hover")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action: commanded acceleration\[2\] is not finite"):
+        env.step(np.array([0, 0, -34.0, 0, 0, 0, 0, 0, np.nan]))
+    with pytest.raises(ValueError, match="action: expected shape"):
+        env.step(np.zeros(3))
+    _, _, _, _, info = env.step(np.array([0, 0, -34.0, 50, 0, 0, 30, 0, 0]))
+    assert info["saturated"] == 2
+    with pytest.raises(ValueError, match="maneuver: unknown 'figure8'; known: hover"):
+        SlungLoadEnv("figure8")
+    with pytest.raises(ValueError, match="observation_mode"):
+        SlungLoadEnv(observation_mode="lidar")
+    with pytest.raises(ValueError, match="guidance_period"):
+        SlungLoadEnv(guidance_period=0.015)
+    with pytest.raises(ValueError, match="turbulence"):
+        SlungLoadEnv(turbulence="hurricane")
+
+
+def test_ground_contact_terminates():
+    env = SlungLoadEnv("hover")
+    obs, _ = env.reset(seed=0)
+    dive = np.concatenate([obs["vehicle_position"] + np.array([0.0, 0.0, 40.0]), np.zeros(6)])
+    for _ in range(300):
+        obs, _reward, terminated, truncated, info = env.step(dive)
+        if terminated:
+            break
+    assert terminated and info["failure"] == "ground contact" and not truncated
+
+
+def test_controllers_through_the_env_reproduce_section_7():
+    # Hover with the 5 and 10 ft/s kicks, true state (Sec. 7.3's error-free navigation).
+    # Measured 25-35 s after the 10 ft/s kick: reference follower 12.6 ft (Fig. 9: a large
+    # oscillation), VI-DDP 0.02 ft (Fig. 18); returns -21500 and -2810.
+    env = SlungLoadEnv("hover")
+    late = {}
+    for name in ("reference", "vi-ddp"):
+        observations, rewards, infos = run_controller(env, make_controller(name), seed=0)
+        assert infos[-1]["failure"] == "" and len(rewards) == 900
+        t = np.array([o["time"][0] for o in observations])
+        error = (
+            np.array([o["load_position"][0] - o["reference_position"][0, 0] for o in observations])
+            / FT
+        )
+        late[name] = np.max(np.abs(error[(t >= 75) & (t < 85)]))
+    assert late["reference"] > 8.0
+    assert late["vi-ddp"] < 0.5
