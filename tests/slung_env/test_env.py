@@ -111,3 +111,57 @@ def test_controllers_through_the_env_reproduce_section_7():
         late[name] = np.max(np.abs(error[(t >= 75) & (t < 85)]))
     assert late["reference"] > 8.0
     assert late["vi-ddp"] < 0.5
+
+
+def test_learner_wrapper_is_accepted_by_stable_baselines3_and_drives_the_command():
+    import pickle
+
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    from slung_env.wrappers import AccelerationAction, learner_env
+
+    env = learner_env(gym.make("SlungLoadHover-v0"))
+    sb3_check_env(env, warn=False)
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float32 and env.observation_space.contains(obs)
+    inner = AccelerationAction(SlungLoadEnv("hover"))
+    o, _ = inner.reset(seed=0)
+    command = inner.action(np.array([0.5, 0.0, -1.0]))
+    np.testing.assert_array_equal(command[:3], o["vehicle_position"])
+    np.testing.assert_allclose(command[6:], [1.0, 0.0, -2.0])
+    with pytest.raises(ValueError, match="action: expected 3 finite"):
+        inner.step(np.array([np.nan, 0.0, 0.0]))
+    # subprocess vector envs send their env factories through cloudpickle; the raw env (with
+    # its world mid-episode) pickles with the standard library too
+    import cloudpickle
+
+    clone = cloudpickle.loads(cloudpickle.dumps(env))
+    assert clone.observation_space == env.observation_space
+    raw = SlungLoadEnv("hover")
+    raw.reset(seed=1)
+    copy = pickle.loads(pickle.dumps(raw))
+    hold = np.concatenate([raw._truth.vehicle_position, np.zeros(6)])
+    np.testing.assert_array_equal(
+        raw.step(hold)[0]["load_position"], copy.step(hold)[0]["load_position"]
+    )
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_make_vec_matches_single_envs(mode):
+    from slung_env.wrappers import AccelerationAction
+
+    envs = gym.make_vec(
+        "SlungLoadCircle-v0", num_envs=2, vectorization_mode=mode, wrappers=[AccelerationAction]
+    )
+    obs, _ = envs.reset(seed=[5, 6])
+    actions = np.array([[0.2, -0.1, 0.0], [0.0, 0.3, 0.1]], dtype=np.float32)
+    for _ in range(5):
+        obs, rewards, *_ = envs.step(actions)
+    envs.close()
+    for i, seed in enumerate((5, 6)):
+        single = AccelerationAction(gym.make("SlungLoadCircle-v0"))
+        single.reset(seed=seed)
+        for _ in range(5):
+            o, r, *_ = single.step(actions[i])
+        np.testing.assert_array_equal(obs["load_position"][i], o["load_position"])
+        assert rewards[i] == r
