@@ -76,6 +76,7 @@ from slung_env.observation import (
     VEHICLE_VELOCITY,
     split_action,
 )
+from slung_env.scene import render_scene
 from slung_env.sim.wind import WindParams
 from slung_env.sim.world import SimulationError, Truth, World, WorldParams
 
@@ -92,7 +93,7 @@ POSITION_BOUND = 1e4  # [m] the commanded-position box; far beyond any maneuver
 class SlungLoadEnv(gym.Env):
     """See the module docstring (the spec)."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": [], "render_fps": 10}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -113,8 +114,11 @@ class SlungLoadEnv(gym.Env):
             raise ValueError(
                 f"observation_mode: must be one of {OBSERVATION_MODES}, got {observation_mode!r}"
             )
-        if render_mode is not None:
-            raise ValueError(f"render_mode: none available yet, got {render_mode!r}")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(
+                f"render_mode: must be None or one of {self.metadata['render_modes']}, "
+                f"got {render_mode!r}"
+            )
         overrides = {} if kicks is None else {"kicks": tuple(kicks)}
         self.maneuver = make_maneuver(maneuver, **overrides)
         base = world or WorldParams()
@@ -221,6 +225,18 @@ class SlungLoadEnv(gym.Env):
         }
         truncated = not terminated and self._truth.time >= self.task.episode_length - 1e-9
         return self._observation(self._truth), reward, terminated, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        """rgb_array: the scene view (top and side), `slung_env.scene`."""
+        if self.render_mode is None or self._truth is None:
+            return None
+        t = self._truth.time
+        return render_scene(
+            self._truth,
+            self.task.load_reference(t).position,
+            self.task.vehicle_reference(t).position,
+            t,
+        )
 
     # -- pieces -----------------------------------------------------------------------------
 

@@ -165,3 +165,17 @@ def test_make_vec_matches_single_envs(mode):
             o, r, *_ = single.step(actions[i])
         np.testing.assert_array_equal(obs["load_position"][i], o["load_position"])
         assert rewards[i] == r
+
+
+def test_rgb_array_render_shows_the_scene():
+    env = gym.make("SlungLoadHover-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (400, 800, 3) and frame.dtype == np.uint8
+    assert env.metadata["render_fps"] == 10
+    # the vehicle (blue) and the bucket (orange) are drawn
+    assert np.any(np.all(frame == (40, 90, 220), axis=-1))
+    assert np.any(np.all(frame == (240, 140, 30), axis=-1))
+    assert SlungLoadEnv("hover").render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        SlungLoadEnv("hover", render_mode="human")
