@@ -57,6 +57,7 @@ guidance_period [s], world (a `WorldParams`).
 from __future__ import annotations
 
 import dataclasses
+from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
 import gymnasium as gym
@@ -90,6 +91,51 @@ REFERENCE_VELOCITY = "reference_velocity"
 POSITION_BOUND = 1e4  # [m] the commanded-position box; far beyond any maneuver
 
 
+@dataclass(frozen=True)
+class DomainRandomization:
+    """Uniform ranges (low, high) drawn at every reset for learners; None keeps the nominal.
+
+    The Task (what a controller knows) keeps the nominal values: the controller must cope.
+    """
+
+    load_mass: tuple[float, float] | None = None  # [kg]
+    cable_length: tuple[float, float] | None = None  # [m]
+    wind_speed: tuple[float, float] | None = None  # [m/s], direction uniform in [0, 2 pi)
+
+    def __post_init__(self) -> None:
+        for name in ("load_mass", "cable_length", "wind_speed"):
+            r = getattr(self, name)
+            if r is None:
+                continue
+            low, high = (float(v) for v in r)
+            minimum = 0.0 if name == "wind_speed" else 1e-9
+            if not (np.isfinite(low) and np.isfinite(high) and minimum <= low <= high):
+                raise ValueError(
+                    f"{name}: expected a range (low, high) with {minimum} <= low <= high, got {r!r}"
+                )
+
+    def sample(self, rng: np.random.Generator, params: WorldParams) -> tuple[WorldParams, dict]:
+        drawn: dict[str, float] = {}
+        if self.load_mass is not None:
+            drawn["load_mass"] = float(rng.uniform(*self.load_mass))
+            params = dataclasses.replace(
+                params, load=dataclasses.replace(params.load, mass=drawn["load_mass"])
+            )
+        if self.cable_length is not None:
+            drawn["cable_length"] = float(rng.uniform(*self.cable_length))
+            params = dataclasses.replace(
+                params, cable=dataclasses.replace(params.cable, length=drawn["cable_length"])
+            )
+        if self.wind_speed is not None:
+            drawn["wind_speed"] = float(rng.uniform(*self.wind_speed))
+            drawn["wind_direction"] = float(rng.uniform(0.0, 2.0 * np.pi))
+            wind = dataclasses.replace(
+                params.wind, speed=drawn["wind_speed"], direction=drawn["wind_direction"]
+            )
+            params = dataclasses.replace(params, wind=wind)
+        return params, drawn
+
+
 class SlungLoadEnv(gym.Env):
     """See the module docstring (the spec)."""
 
@@ -106,6 +152,8 @@ class SlungLoadEnv(gym.Env):
         observation_mode: ObservationMode = "true",
         guidance_period: float = 0.1,
         world: WorldParams | None = None,
+        randomization: DomainRandomization | None = None,
+        charge_latency: bool = False,
         render_mode: str | None = None,
     ) -> None:
         if maneuver not in MANEUVER_NAMES:
@@ -131,6 +179,14 @@ class SlungLoadEnv(gym.Env):
                 f"period {1 / self.world_params.controller.rate} s, got {guidance_period!r}"
             )
         self.guidance_period = float(guidance_period)
+        if randomization is not None and not isinstance(randomization, DomainRandomization):
+            raise ValueError(
+                f"randomization: expected a DomainRandomization, got {type(randomization)}"
+            )
+        self.randomization = randomization
+        self.charge_latency = bool(charge_latency)
+        self._compute_time = 0.0
+        self._previous_command: np.ndarray | None = None
         self.observation_mode = observation_mode
         self.render_mode = render_mode
         p = self.world_params
@@ -185,11 +241,16 @@ class SlungLoadEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         world_seed = int(self.np_random.integers(0, 2**31 - 1))
-        self._world = World(self.world_params, seed=world_seed)
+        params, drawn = self.world_params, {}
+        if self.randomization is not None:
+            params, drawn = self.randomization.sample(self.np_random, params)
+        self._world = World(params, seed=world_seed)
+        self._previous_command = None
+        self._compute_time = 0.0
         self._truth = self._world.reset(self.task.load_reference(0.0).position, seed=world_seed)
         self._kicks = list(self.maneuver.kicks)
         self._apply_kicks()
-        info = {"task": self.task, "truth": dataclasses.asdict(self._truth)}
+        info = {"task": self.task, "truth": dataclasses.asdict(self._truth), "randomized": drawn}
         return self._observation(self._truth), info
 
     def step(self, action):
@@ -200,7 +261,7 @@ class SlungLoadEnv(gym.Env):
         before = self._running_cost(self._truth)
         failure = ""
         try:
-            truth = self._world.step(command, self.guidance_period)
+            truth = self._advance(command)
         except SimulationError as err:
             failure = str(err)
             truth = self._truth
@@ -237,6 +298,28 @@ class SlungLoadEnv(gym.Env):
             self.task.vehicle_reference(t).position,
             t,
         )
+
+    def charge_compute_time(self, seconds: float) -> None:
+        """With `charge_latency`, the next command starts `seconds` late (rounded up to the
+        flight controller's period, at most one step): meanwhile the previous one runs on."""
+        if not (np.isfinite(seconds) and seconds >= 0):
+            raise ValueError(f"seconds: must be a finite number >= 0, got {seconds!r}")
+        self._compute_time = float(seconds)
+
+    def _advance(self, command: np.ndarray) -> Truth:
+        period, tick = self.guidance_period, 1.0 / self.world_params.controller.rate
+        late = 0.0
+        if self.charge_latency and self._previous_command is not None:
+            late = min(np.ceil(self._compute_time / tick - 1e-9) * tick, period)
+        if late > 0:
+            self._world.step(_advanced(self._previous_command, period), late)
+        truth = (
+            self._world.step(_advanced(command, late), period - late)
+            if late < period
+            else (self._world.truth())
+        )
+        self._previous_command = command
+        return truth
 
     # -- pieces -----------------------------------------------------------------------------
 
@@ -287,13 +370,24 @@ class SlungLoadEnv(gym.Env):
         }
 
 
+def _advanced(command: np.ndarray, tau: float) -> np.ndarray:
+    """A held command (9,) advanced by tau [s] along its own constant-acceleration motion."""
+    p, v, a = command[:3], command[3:6], command[6:]
+    return np.concatenate([p + v * tau + 0.5 * a * tau * tau, v + a * tau, a])
+
+
 def run_controller(env: SlungLoadEnv, controller: ControllerBase, seed: int = 0):
-    """One episode of `controller` in `env`; returns (observations, rewards, infos) lists."""
+    """One episode of `controller` in `env`; returns (observations, rewards, infos) lists.
+
+    With `charge_latency` the controller's compute time of each call delays its command.
+    """
     obs, info = env.reset(seed=seed)
     controller.reset(info["task"], obs, info)
     observations, rewards, infos = [obs], [], [info]
     while True:
-        obs, reward, terminated, truncated, info = env.step(controller.act(obs, info))
+        action = controller.act(obs, info)
+        env.unwrapped.charge_compute_time(controller.compute_time.samples[-1])
+        obs, reward, terminated, truncated, info = env.step(action)
         observations.append(obs)
         rewards.append(reward)
         infos.append(info)

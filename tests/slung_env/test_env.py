@@ -179,3 +179,43 @@ def test_rgb_array_render_shows_the_scene():
     assert SlungLoadEnv("hover").render() is None
     with pytest.raises(ValueError, match="render_mode"):
         SlungLoadEnv("hover", render_mode="human")
+
+
+def test_domain_randomization_draws_new_worlds_and_keeps_the_nominal_task():
+    from slung_env.env import DomainRandomization
+
+    dr = DomainRandomization(load_mass=(2.0, 6.0), cable_length=(12.0, 16.0), wind_speed=(0, 4))
+    env = SlungLoadEnv("hover", randomization=dr)
+    drawn = [env.reset(seed=s)[1]["randomized"] for s in range(5)]
+    masses = [d["load_mass"] for d in drawn]
+    assert all(2.0 <= m <= 6.0 for m in masses) and len(set(masses)) == 5
+    assert env.task.load_mass == pytest.approx(3.810, abs=1e-3)  # what a controller knows
+    assert env.reset(seed=2)[1]["randomized"] == drawn[2]
+    with pytest.raises(ValueError, match="load_mass: expected a range"):
+        DomainRandomization(load_mass=(5.0, 1.0))
+
+
+def test_charged_latency_delays_the_command():
+    # From hover, command 1 m/s^2 north (holding the current position and velocity, as the
+    # learner wrapper does), charging 0.05 s of compute time per step. Measured vehicle speed
+    # after 0.3 s: 0.041 m/s without latency, 0.028 m/s with; both ~1.37 m/s after 2 s (the
+    # previous command keeps running meanwhile, so only changes of command are delayed).
+    def speeds(latency):
+        env = SlungLoadEnv("hover", charge_latency=True)
+        obs, _ = env.reset(seed=0)
+        obs, *_ = env.step(np.concatenate([obs["vehicle_position"], np.zeros(6)]))  # hold first
+        out = []
+        for _ in range(20):
+            env.charge_compute_time(latency)
+            command = np.concatenate(
+                [obs["vehicle_position"], obs["vehicle_velocity"], [1.0, 0.0, 0.0]]
+            )
+            obs, *_ = env.step(command)
+            out.append(obs["vehicle_velocity"][0])
+        return np.array(out)
+
+    fast, slow = speeds(0.0), speeds(0.05)
+    assert np.all(slow[1:6] < 0.85 * fast[1:6])
+    assert slow[-1] == pytest.approx(fast[-1], rel=0.05)
+    with pytest.raises(ValueError, match="seconds"):
+        SlungLoadEnv("hover").charge_compute_time(-1.0)
