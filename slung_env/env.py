@@ -28,8 +28,10 @@ saturated and counted in `info["saturated"]`; a non-finite entry raises ValueErr
 | reference_position | (4, 3) | load reference now, 1, 2, 4 s ahead (m) | NED |
 | reference_velocity | (4, 3) | the same (m/s) | NED |
 
-With `observation_mode="true"` the navigation solution and the load estimate are the truth
-(the paper's error-free Sec. 7.3). The truth is always in `info["truth"]`, never in the
+`observation_mode`: "synthetic" (default for now): the navigation solution with its errors and
+the load UKF fed with the detector's geometric output plus pixel noise and drop-outs, one
+frame per 0.133 s with that latency (`slung_env.sensing.pipeline`); "true": the truth (the
+paper's error-free Sec. 7.3). The truth is always in `info["truth"]`, never in the
 observation otherwise.
 
 ## Rewards
@@ -78,11 +80,12 @@ from slung_env.observation import (
     split_action,
 )
 from slung_env.scene import render_scene
+from slung_env.sensing.pipeline import LoadSensing, SensedState, SensingParams
 from slung_env.sim.wind import WindParams
 from slung_env.sim.world import SimulationError, Truth, World, WorldParams
 
-ObservationMode = Literal["true"]
-OBSERVATION_MODES = ("true",)
+ObservationMode = Literal["true", "synthetic", "camera"]
+OBSERVATION_MODES = ("true", "synthetic")  # "camera" joins with the renderer and detector
 LOOKAHEAD = np.array([0.0, 1.0, 2.0, 4.0])  # [s] reference samples in the observation
 SWING_ANGLES = "swing_angles"
 SWING_RATES = "swing_rates"
@@ -149,9 +152,10 @@ class SlungLoadEnv(gym.Env):
         wind_speed: float = 0.0,
         wind_direction: float = 0.0,
         turbulence: str = "none",
-        observation_mode: ObservationMode = "true",
+        observation_mode: ObservationMode = "synthetic",
         guidance_period: float = 0.1,
         world: WorldParams | None = None,
+        sensing: SensingParams | None = None,
         randomization: DomainRandomization | None = None,
         charge_latency: bool = False,
         render_mode: str | None = None,
@@ -184,6 +188,7 @@ class SlungLoadEnv(gym.Env):
                 f"randomization: expected a DomainRandomization, got {type(randomization)}"
             )
         self.randomization = randomization
+        self.sensing_params = sensing or SensingParams()
         self.charge_latency = bool(charge_latency)
         self._compute_time = 0.0
         self._previous_command: np.ndarray | None = None
@@ -245,13 +250,20 @@ class SlungLoadEnv(gym.Env):
         if self.randomization is not None:
             params, drawn = self.randomization.sample(self.np_random, params)
         self._world = World(params, seed=world_seed)
+        self._sensing = LoadSensing(
+            dataclasses.replace(self.sensing_params, mode=self.observation_mode),
+            params.vehicle.hook_offset,
+            params.vehicle.camera_offset,
+            np.random.default_rng(world_seed + 1),
+        )
         self._previous_command = None
         self._compute_time = 0.0
         self._truth = self._world.reset(self.task.load_reference(0.0).position, seed=world_seed)
         self._kicks = list(self.maneuver.kicks)
         self._apply_kicks()
+        self._sensed = self._sensing.reset(self._truth)
         info = {"task": self.task, "truth": dataclasses.asdict(self._truth), "randomized": drawn}
-        return self._observation(self._truth), info
+        return self._observation(self._sensed), info
 
     def step(self, action):
         if self._world is None:
@@ -266,6 +278,8 @@ class SlungLoadEnv(gym.Env):
             failure = str(err)
             truth = self._truth
         self._truth = truth
+        if not failure:
+            self._sensed = self._sensing.after_step(truth, self._world.last_ticks)
         self._apply_kicks()
         after = self._running_cost(self._truth)
         terms = {k: 0.5 * (before[k] + after[k]) * self.guidance_period for k in before}
@@ -285,7 +299,8 @@ class SlungLoadEnv(gym.Env):
             "slack": self._truth.slack,
         }
         truncated = not terminated and self._truth.time >= self.task.episode_length - 1e-9
-        return self._observation(self._truth), reward, terminated, truncated, info
+        info["frames"], info["detections"] = self._sensed.frames, self._sensed.detections
+        return self._observation(self._sensed), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         """rgb_array: the scene view (top and side), `slung_env.scene`."""
@@ -353,18 +368,18 @@ class SlungLoadEnv(gym.Env):
         )
         return {k: float(val) for k, val in terms.items()}
 
-    def _observation(self, truth: Truth) -> dict[str, np.ndarray]:
-        ref = self.task.load_reference(truth.time + LOOKAHEAD)
+    def _observation(self, sensed: SensedState) -> dict[str, np.ndarray]:
+        ref = self.task.load_reference(sensed.time + LOOKAHEAD)
         return {
-            TIME: np.array([truth.time]),
-            VEHICLE_POSITION: truth.vehicle_position.copy(),
-            VEHICLE_VELOCITY: truth.vehicle_velocity.copy(),
-            VEHICLE_ACCELERATION: truth.vehicle_acceleration.copy(),
-            VEHICLE_ATTITUDE: np.clip(truth.vehicle_attitude, -1.0, 1.0),
-            LOAD_POSITION: truth.load_position.copy(),
-            LOAD_VELOCITY: truth.load_velocity.copy(),
-            SWING_ANGLES: truth.swing_angles.copy(),
-            SWING_RATES: truth.swing_rates.copy(),
+            TIME: np.array([sensed.time]),
+            VEHICLE_POSITION: np.array(sensed.vehicle_position, dtype=np.float64),
+            VEHICLE_VELOCITY: np.array(sensed.vehicle_velocity, dtype=np.float64),
+            VEHICLE_ACCELERATION: np.array(sensed.vehicle_acceleration, dtype=np.float64),
+            VEHICLE_ATTITUDE: np.clip(sensed.vehicle_attitude, -1.0, 1.0),
+            LOAD_POSITION: np.array(sensed.load_position, dtype=np.float64),
+            LOAD_VELOCITY: np.array(sensed.load_velocity, dtype=np.float64),
+            SWING_ANGLES: np.clip(sensed.swing_angles, -np.pi, np.pi),
+            SWING_RATES: np.array(sensed.swing_rates, dtype=np.float64),
             REFERENCE_POSITION: np.asarray(ref.position, dtype=np.float64),
             REFERENCE_VELOCITY: np.asarray(ref.velocity, dtype=np.float64),
         }

@@ -98,7 +98,7 @@ def test_controllers_through_the_env_reproduce_section_7():
     # Hover with the 5 and 10 ft/s kicks, true state (Sec. 7.3's error-free navigation).
     # Measured 25-35 s after the 10 ft/s kick: reference follower 12.6 ft (Fig. 9: a large
     # oscillation), VI-DDP 0.02 ft (Fig. 18); returns -21500 and -2810.
-    env = SlungLoadEnv("hover")
+    env = SlungLoadEnv("hover", observation_mode="true")
     late = {}
     for name in ("reference", "vi-ddp"):
         observations, rewards, infos = run_controller(env, make_controller(name), seed=0)
@@ -201,7 +201,7 @@ def test_charged_latency_delays_the_command():
     # after 0.3 s: 0.041 m/s without latency, 0.028 m/s with; both ~1.37 m/s after 2 s (the
     # previous command keeps running meanwhile, so only changes of command are delayed).
     def speeds(latency):
-        env = SlungLoadEnv("hover", charge_latency=True)
+        env = SlungLoadEnv("hover", charge_latency=True, observation_mode="true")
         obs, _ = env.reset(seed=0)
         obs, *_ = env.step(np.concatenate([obs["vehicle_position"], np.zeros(6)]))  # hold first
         out = []
@@ -219,3 +219,32 @@ def test_charged_latency_delays_the_command():
     assert slow[-1] == pytest.approx(fast[-1], rel=0.05)
     with pytest.raises(ValueError, match="seconds"):
         SlungLoadEnv("hover").charge_compute_time(-1.0)
+
+
+def test_synthetic_sensing_vi_ddp_holds_the_paper_figures():
+    # Navigation errors on, the load UKF fed by the camera's geometric output (1 px noise, 2%
+    # drop-outs, a frame per 0.133 s with that latency). Scored on the TRUTH (info). Measured:
+    # VI-DDP steady error before the big kick (40-50 s) 0.64 ft (paper, Sec. 7.2: < 2.5 ft),
+    # 0.81 ft left 25-35 s after the 10 ft/s kick; reference follower 12.6 ft; load estimate
+    # error RMS 0.35 ft (the navigation's attitude error, Fig. 13); 677 frames in 90 s.
+    env = SlungLoadEnv("hover", observation_mode="synthetic")
+    out = {}
+    for name in ("reference", "vi-ddp"):
+        observations, _, infos = run_controller(env, make_controller(name), seed=0)
+        t = np.array([i["truth"]["time"] for i in infos[1:]])
+        load = np.array([i["truth"]["load_position"] for i in infos[1:]])
+        ref = env.task.load_reference(t).position
+        error = np.linalg.norm((load - ref)[:, :2], axis=1) / FT
+        estimate = np.array([o["load_position"] for o in observations[1:]])
+        lid = np.array([i["truth"]["attachment_position"] for i in infos[1:]])
+        out[name] = {
+            "steady": np.max(error[(t >= 40) & (t < 50)]),
+            "late": np.max(np.abs((load - ref)[(t >= 75) & (t < 85), 0])) / FT,
+            "estimate": np.sqrt(np.mean(np.sum((estimate - lid)[:, :2] ** 2, axis=1))) / FT,
+            "frames": infos[-1]["frames"],
+        }
+    assert out["vi-ddp"]["steady"] < 2.5
+    assert out["vi-ddp"]["late"] < 2.0
+    assert out["reference"]["late"] > 8.0
+    assert 0.05 < out["vi-ddp"]["estimate"] < 1.0
+    assert out["vi-ddp"]["frames"] == pytest.approx(90.0 / 0.133, rel=0.02)

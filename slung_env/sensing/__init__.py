@@ -1,0 +1,1 @@
+"""Sensing: navigation errors, camera, disk detector, load UKF."""

@@ -1,0 +1,267 @@
+"""The vehicle's navigation solution: the truth plus the errors of a GPS-aided INS.
+
+The paper drives its load estimator with the GTMax navigation solution (differential GPS
+and an IMU, Sec. 4) and blames the estimate biases of Fig. 13 on that solution's attitude
+error and accelerometer bias (Sec. 7.2); Sec. 7.3 repeats the runs with error-free
+navigation. `NavigationSolution` reproduces both.
+
+Error model (all errors independent, NED unless said otherwise)
+----------------------------------------------------------------
+- position error dp (3,) [m] and velocity error dv (3,) [m/s]: first-order Gauss-Markov
+  processes, de/dt = -e / tau + w, with stationary standard deviation sigma;
+- attitude error eps (3,) [rad]: a small rotation of the NED frame, so that the estimated
+  body -> NED rotation is C^ = Rot(eps) C; eps_x, eps_y are the tilt (roll/pitch) errors,
+  eps_z the heading error; each component Gauss-Markov with its own sigma;
+- accelerometer bias b (3,) [m/s^2], body frame, constant over an episode (a turn-on bias),
+  drawn at reset;
+- acceleration noise n (3,) [m/s^2], white, per axis with density `acceleration_noise_density`
+  [m/s^2/sqrt(Hz)], so its standard deviation per sample is density / sqrt(dt).
+
+The Gauss-Markov processes are discretized exactly: e(t + dt) = phi e(t) + sigma
+sqrt(1 - phi^2) w, phi = exp(-dt / tau), w ~ N(0, I); at reset they are drawn from their
+stationary distribution N(0, sigma^2). (Position and velocity errors are modelled
+separately, not as a derivative pair: a DGPS/INS blends the two sensors, and what matters
+downstream is the size and time scale of each.)
+
+Acceleration reported
+---------------------
+A GPS-aided INS gives the vehicle's acceleration from the specific force the accelerometers
+measure, rotated with its own attitude estimate and compensated for gravity:
+    f_b = C^T (a - g e_z) + b                (measured specific force, body)
+    a^  = C^ f_b + g e_z + n
+        = a + (Rot(eps) - I)(a - g e_z) + C^ b + n.
+In hover (a ~ 0) the attitude term is about -g eps x e_z = g (-eps_y, eps_x, 0): a tilt
+error of 0.3 deg reads as a 0.05 m/s^2 horizontal acceleration, which is what pulls the load
+estimate aside (see `slung_env.sensing.load_estimator`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from slung_env._validation import vector3
+from slung_env.frames import quaternion_to_matrix
+
+_E_Z = np.array([0.0, 0.0, 1.0])  # NED down
+
+
+@dataclass(frozen=True)
+class NavigationErrorParams:
+    """Error magnitudes of the navigation solution (1 sigma, per axis).
+
+    Defaults: PARAMETERS.md's DGPS/INS rows, with their marks (F found, E estimate).
+    """
+
+    enabled: bool = True  # False: error-free navigation (truth), the paper's Sec. 7.3 mode
+    # [m] F: RTK-class DGPS/INS "position error < 0.1 m" (SPAN-IGM table, EURASIP J. Adv.
+    # Signal Process. 2023; PARAMETERS.md); GTMax used differential GPS; range 0.02-0.5 m
+    position_sigma: float = 0.1
+    # [s] E: DGPS errors (multipath, residual atmosphere) decorrelate over tens of seconds
+    position_correlation_time: float = 30.0
+    # [m/s] F: same table, "velocity < 0.05 m/s"; range 0.03-0.1 m/s
+    velocity_sigma: float = 0.05
+    # [s] E: velocity errors follow the INS/GPS blending, a few seconds
+    velocity_correlation_time: float = 2.0
+    # [rad] = 0.3 deg, E: PARAMETERS.md gives 0.2-0.5 deg roll/pitch (E there too)
+    tilt_sigma: float = float(np.radians(0.3))
+    # [rad] = 0.75 deg, E: PARAMETERS.md gives 0.5-1 deg heading (E there too)
+    heading_sigma: float = float(np.radians(0.75))
+    # [s] E: aided-INS attitude errors wander on the time scale of the GPS corrections, a minute
+    attitude_correlation_time: float = 60.0
+    # [m/s^2] = 2 mg, per body axis, drawn at reset and held. F (ranges): MTi-G 2000 ug,
+    # FSAS 1000 ug (Hindawi MPE 2013 Table 6; PARAMETERS.md 1-5 mg); the GTMax IMU's value E
+    accelerometer_bias_sigma: float = 0.02
+    # [m/s^2/sqrt(Hz)] E: vibration left in the reported acceleration, 0.05 m/s^2 at 100 Hz
+    acceleration_noise_density: float = 0.005
+    # [m/s^2] the INS's gravity model; standard gravity, as the world (sim.world.WorldParams)
+    gravity: float = 9.80665
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.enabled, bool | np.bool_):
+            raise ValueError(f"enabled: must be a bool, got {self.enabled!r}")
+        for f in fields(self):
+            if f.name == "enabled":
+                continue
+            value = getattr(self, f.name)
+            positive = f.name.endswith("correlation_time") or f.name == "gravity"
+            ok = np.isfinite(value) and (value > 0 if positive else value >= 0)
+            if not ok:
+                allowed = "> 0" if positive else ">= 0"
+                raise ValueError(f"{f.name}: must be a finite number {allowed}, got {value!r}")
+
+    @classmethod
+    def error_free(cls) -> NavigationErrorParams:
+        """The paper's Sec. 7.3 mode: the navigation solution equals the truth."""
+        return cls(enabled=False)
+
+
+@dataclass(frozen=True)
+class NavigationEstimate:
+    """What the navigation solution reports (NED, SI).
+
+    position (3,) [m], velocity (3,) [m/s], acceleration (3,) [m/s^2] of the vehicle's
+    centre of mass; attitude (4,) unit quaternion, scalar first, body -> NED.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    attitude: np.ndarray
+
+
+@dataclass(frozen=True)
+class NavigationErrors:
+    """The current error state (for metrics and tests; a controller never sees it).
+
+    position (3,) [m], velocity (3,) [m/s], attitude (3,) [rad] (NED rotation vector: tilt
+    x, y and heading z), accelerometer_bias (3,) [m/s^2] in the body frame.
+    """
+
+    position: np.ndarray
+    velocity: np.ndarray
+    attitude: np.ndarray
+    accelerometer_bias: np.ndarray
+
+
+def _rotvec_to_quaternion(v: np.ndarray) -> np.ndarray:
+    angle = float(np.linalg.norm(v))
+    if angle == 0.0:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    return np.concatenate(([np.cos(0.5 * angle)], np.sin(0.5 * angle) / angle * v))
+
+
+def _quaternion_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    pw, px, py, pz = p
+    qw, qx, qy, qz = q
+    return np.array(
+        [
+            pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw,
+        ]
+    )
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=np.float64)
+    a.setflags(write=False)
+    return a
+
+
+class NavigationSolution:
+    """A GPS-aided INS solution: the truth plus seeded error processes (module docstring).
+
+    Parameters
+    ----------
+    params : NavigationErrorParams
+    rng : numpy.random.Generator
+        The only source of randomness; `reset(rng)` can replace it.
+    """
+
+    def __init__(self, params: NavigationErrorParams, rng: np.random.Generator):
+        if not isinstance(params, NavigationErrorParams):
+            raise ValueError(f"params: must be a NavigationErrorParams, got {params!r}")
+        self.params = params
+        p = params
+        self._sigma = {
+            "position": np.full(3, p.position_sigma),
+            "velocity": np.full(3, p.velocity_sigma),
+            "attitude": np.array([p.tilt_sigma, p.tilt_sigma, p.heading_sigma]),
+        }
+        self._tau = {
+            "position": p.position_correlation_time,
+            "velocity": p.velocity_correlation_time,
+            "attitude": p.attitude_correlation_time,
+        }
+        self._errors = {name: np.zeros(3) for name in self._sigma}
+        self._bias = np.zeros(3)
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng: must be a numpy.random.Generator, got {rng!r}")
+        self.reset(rng)
+
+    def reset(self, rng: np.random.Generator | None = None) -> None:
+        """Draw new errors from their stationary distributions (and a new bias).
+
+        rng : numpy.random.Generator, optional; replaces the generator given before.
+        """
+        if rng is not None:
+            if not isinstance(rng, np.random.Generator):
+                raise ValueError(f"rng: must be a numpy.random.Generator, got {rng!r}")
+            self._rng = rng
+        if not self.params.enabled:
+            return
+        for name, sigma in self._sigma.items():
+            self._errors[name] = sigma * self._rng.standard_normal(3)
+        self._bias = self.params.accelerometer_bias_sigma * self._rng.standard_normal(3)
+
+    @property
+    def errors(self) -> NavigationErrors:
+        """The current error state (zeros in error-free mode)."""
+        return NavigationErrors(
+            position=_readonly(self._errors["position"]),
+            velocity=_readonly(self._errors["velocity"]),
+            attitude=_readonly(self._errors["attitude"]),
+            accelerometer_bias=_readonly(self._bias),
+        )
+
+    def measure(
+        self,
+        truth_position,
+        truth_velocity,
+        truth_acceleration,
+        truth_attitude,
+        dt: float,
+    ) -> NavigationEstimate:
+        """Advance the errors by dt and return the navigation solution of this truth.
+
+        Parameters
+        ----------
+        truth_position : (3,) [m] NED
+        truth_velocity : (3,) [m/s] NED
+        truth_acceleration : (3,) [m/s^2] NED, the vehicle's kinematic acceleration
+        truth_attitude : (4,) quaternion, scalar first, body -> NED (normalized here)
+        dt : float [s], > 0, time since the previous call (or since reset)
+
+        Returns
+        -------
+        NavigationEstimate; in error-free mode exactly the truth (the attitude as given).
+        """
+        pos = vector3("truth_position", truth_position)
+        vel = vector3("truth_velocity", truth_velocity)
+        acc = vector3("truth_acceleration", truth_acceleration)
+        try:
+            C = quaternion_to_matrix(truth_attitude)
+        except ValueError:
+            raise ValueError(
+                f"truth_attitude: must be a finite nonzero (4,) quaternion, got {truth_attitude!r}"
+            ) from None
+        q = np.array(truth_attitude, dtype=np.float64)
+        if not (isinstance(dt, int | float | np.number) and np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt: must be a finite number > 0 [s], got {dt!r}")
+        if not self.params.enabled:
+            return NavigationEstimate(_readonly(pos), _readonly(vel), _readonly(acc), _readonly(q))
+        q /= np.linalg.norm(q)
+        rng = self._rng
+        for name, sigma in self._sigma.items():
+            phi = np.exp(-dt / self._tau[name])
+            self._errors[name] = phi * self._errors[name] + sigma * np.sqrt(
+                1.0 - phi * phi
+            ) * rng.standard_normal(3)
+        eps = self._errors["attitude"]
+        q_err = _rotvec_to_quaternion(eps)
+        q_hat = _quaternion_multiply(q_err, q)
+        q_hat /= np.linalg.norm(q_hat)
+        C_hat = quaternion_to_matrix(q_hat)
+        g = self.params.gravity
+        specific_force_body = C.T @ (acc - g * _E_Z) + self._bias
+        noise = self.params.acceleration_noise_density / np.sqrt(dt) * rng.standard_normal(3)
+        acc_hat = C_hat @ specific_force_body + g * _E_Z + noise
+        return NavigationEstimate(
+            position=_readonly(pos + self._errors["position"]),
+            velocity=_readonly(vel + self._errors["velocity"]),
+            acceleration=_readonly(acc_hat),
+            attitude=_readonly(q_hat),
+        )

@@ -1,0 +1,277 @@
+"""The observation pipeline of Sec. 5: navigation solution, camera frames, detector, load UKF.
+
+After every world step (`LoadSensing.after_step`):
+1. the navigation solution samples the truth at the flight-control rate (the hook's
+   acceleration and the attitude of every tick, `World.last_ticks`) and adds its errors;
+2. the load UKF predicts at every tick with the navigation's hook acceleration;
+3. a frame is captured every `frame_period` (0.133 s, Sec. 8) at the first step end at or
+   after its scheduled time, and its result arrives `latency` (0.133 s, the processing time)
+   later: the filter is then rolled back to the capture time, updated with the measurement and
+   the navigation attitude of that time, and re-predicted to now with the stored
+   accelerations, so the latency costs freshness, not consistency;
+4. the estimate (navigation solution, swing angles and rates, load position and velocity they
+   imply, covariance) is what the controller observes.
+
+Measurement modes:
+- "camera": the frame is rendered and searched by the white-disk detector (eqs. 61-63),
+  gated by the UKF's predicted lid pixel;
+- "synthetic": the detector's geometric output without rendering: the true direction to the
+  lid, perturbed by `pixel_noise` pixels (for the equidistant lens of eq. 63 a pixel is the
+  same angle rho = FOV / width in every direction, so this is isotropic angular noise), lost
+  with probability `dropout` or when the lid is out of the field of view;
+- "true": the truth itself (error-free navigation, true load; the paper's Sec. 7.3 and more).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from slung_env.frames import quaternion_to_matrix
+from slung_env.sensing.load_estimator import LoadEstimator, LoadEstimatorParams
+from slung_env.sensing.navigation import NavigationErrorParams, NavigationSolution
+
+SensingMode = Literal["camera", "synthetic", "true"]
+SENSING_MODES = ("camera", "synthetic", "true")
+FRAME_PERIOD = 0.133  # [s] one frame processed per 0.133 s; Sec. 8
+FRAME_LATENCY = 0.133  # [s] its processing time; Sec. 8
+FIELD_OF_VIEW = np.radians(57.5)  # [rad] horizontal; E: the 8 mm lens row of PARAMETERS.md
+IMAGE_WIDTH, IMAGE_HEIGHT = 1360, 1024  # [px] Prosilica GC1380; PARAMETERS.md
+
+
+@dataclass(frozen=True)
+class SensingParams:
+    """How the controller's view of the world is made."""
+
+    mode: SensingMode = "camera"
+    navigation: NavigationErrorParams = field(default_factory=NavigationErrorParams)
+    estimator: LoadEstimatorParams = field(default_factory=LoadEstimatorParams)
+    frame_period: float = FRAME_PERIOD  # [s] Sec. 8
+    latency: float = FRAME_LATENCY  # [s] Sec. 8
+    pixel_noise: float = 1.0  # [px] synthetic mode; E: the detector's sub-pixel jitter
+    dropout: float = 0.02  # synthetic mode: probability a frame has no detection; E
+    field_of_view: float = FIELD_OF_VIEW  # [rad] horizontal
+    image_width: int = IMAGE_WIDTH  # [px]
+    image_height: int = IMAGE_HEIGHT  # [px]
+
+    def __post_init__(self) -> None:
+        if self.mode not in SENSING_MODES:
+            raise ValueError(f"mode: must be one of {SENSING_MODES}, got {self.mode!r}")
+        for name in ("frame_period", "field_of_view"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
+        for name in ("latency", "pixel_noise"):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
+        if not 0.0 <= self.dropout < 1.0:
+            raise ValueError(f"dropout: must lie in [0, 1), got {self.dropout!r}")
+
+    @property
+    def radians_per_pixel(self) -> float:
+        """rho of eq. 63 [rad/px]."""
+        return self.field_of_view / self.image_width
+
+
+@dataclass(frozen=True)
+class SensedState:
+    """What the controller observes. NED, SI; swing angles of Sec. 5.1."""
+
+    time: float
+    vehicle_position: np.ndarray
+    vehicle_velocity: np.ndarray
+    vehicle_acceleration: np.ndarray
+    vehicle_attitude: np.ndarray
+    load_position: np.ndarray
+    load_velocity: np.ndarray
+    swing_angles: np.ndarray
+    swing_rates: np.ndarray
+    swing_covariance: np.ndarray  # (4, 4)
+    detection: np.ndarray | None  # the last measured unit vector (body) or None
+    frames: int  # frames processed so far
+    detections: int  # of which with a detection
+
+
+class LoadSensing:
+    """Navigation + camera + UKF for one episode; see the module docstring.
+
+    Parameters
+    ----------
+    params : SensingParams
+    hook_offset, camera_offset : (3,) [m] body-frame offsets of the vehicle
+    rng : numpy Generator (navigation errors, synthetic noise)
+    camera_measure : callable or None
+        For the "camera" mode: (truth, predicted_unit_vector_body or None) -> unit vector in
+        the body frame or None; the renderer and detector live behind it.
+    """
+
+    def __init__(self, params, hook_offset, camera_offset, rng, camera_measure=None) -> None:
+        self.params = params
+        self.hook_offset = np.asarray(hook_offset, dtype=np.float64)
+        self.camera_offset = np.asarray(camera_offset, dtype=np.float64)
+        self.rng = rng
+        if params.mode == "camera" and camera_measure is None:
+            raise ValueError("camera_measure: the camera mode needs a renderer and detector")
+        self.camera_measure = camera_measure
+        nav = params.navigation if params.mode != "true" else NavigationErrorParams.error_free()
+        self.navigation = NavigationSolution(nav, rng)
+        self.estimator = LoadEstimator(params.estimator)
+
+    def reset(self, truth) -> SensedState:
+        """Start an episode at `truth` (the world's, at t = 0, load hanging at rest)."""
+        self.navigation.reset(self.rng)
+        self.estimator.reset()
+        self._snapshots: deque = deque()  # (time, x, P, acceleration) after each tick
+        self._pending: list = []  # (capture_time, ready_time, measurement, attitude)
+        self._next_capture = 0.0
+        self._frames = self._detections = 0
+        self._last_detection = None
+        self._nav = self.navigation.measure(
+            truth.vehicle_position,
+            truth.vehicle_velocity,
+            truth.vehicle_acceleration,
+            truth.vehicle_attitude,
+            1e-3,  # [s] a first sample: the error processes start from their stationary draw
+        )
+        return self._state(truth)
+
+    def after_step(self, truth, ticks) -> SensedState:
+        """Fold in one world step: `truth` at its end, `ticks` its per-period samples."""
+        p = self.params
+        self._period = ticks.period
+        accelerations = ticks.hook_acceleration()
+        n = ticks.times.size
+        zero = np.zeros(3)
+        for i in range(n):
+            last = i == n - 1
+            nav = self.navigation.measure(
+                truth.vehicle_position if last else zero,
+                truth.vehicle_velocity if last else zero,
+                accelerations[i],
+                ticks.vehicle_attitude[i],
+                ticks.period,
+            )
+            if p.mode != "true":
+                self.estimator.predict(nav.acceleration, ticks.period)
+                f = self.estimator.filter
+                self._snapshots.append((ticks.times[i], f.x.copy(), f.P.copy(), nav.acceleration))
+        self._nav = nav
+        horizon = truth.time - 2.0 * (p.latency + p.frame_period)
+        while self._snapshots and self._snapshots[0][0] < horizon:
+            self._snapshots.popleft()
+        if p.mode != "true" and truth.time >= self._next_capture - 1e-9:
+            self._capture(truth, nav)
+            self._next_capture += p.frame_period
+        ready = [m for m in self._pending if m[1] <= truth.time + 1e-9]
+        self._pending = [m for m in self._pending if m[1] > truth.time + 1e-9]
+        for capture_time, _, measurement, attitude in ready:
+            self._apply(capture_time, measurement, attitude)
+        return self._state(truth)
+
+    # -- frames -----------------------------------------------------------------------------
+
+    def _capture(self, truth, nav) -> None:
+        p = self.params
+        self._frames += 1
+        if p.mode == "synthetic":
+            measurement = self._synthetic(truth)
+        else:
+            predicted = self._predicted_direction(nav.attitude)
+            measurement = self.camera_measure(truth, predicted)
+        if measurement is not None:
+            self._detections += 1
+        self._pending.append((truth.time, truth.time + p.latency, measurement, nav.attitude))
+
+    def _synthetic(self, truth) -> np.ndarray | None:
+        p = self.params
+        R = quaternion_to_matrix(truth.vehicle_attitude)
+        camera = truth.vehicle_position + R @ self.camera_offset
+        d = R.T @ (truth.attachment_position - camera)
+        u = d / np.linalg.norm(d)
+        # out of view: the boresight is body +z (downward camera)
+        half_diagonal = 0.5 * p.radians_per_pixel * np.hypot(p.image_width, p.image_height)
+        if np.arccos(np.clip(u[2], -1.0, 1.0)) > half_diagonal:
+            return None
+        if self.rng.random() < p.dropout:
+            return None
+        noise = p.pixel_noise * p.radians_per_pixel * self.rng.normal(size=2)
+        a = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        e1 = np.cross(u, a)
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(u, e1)
+        v = u + noise[0] * e1 + noise[1] * e2
+        return v / np.linalg.norm(v)
+
+    def _predicted_direction(self, attitude) -> np.ndarray:
+        from slung_env.sensing.load_estimator import predicted_unit_vector
+
+        return predicted_unit_vector(
+            self.estimator.state[None, :],
+            quaternion_to_matrix(attitude),
+            self.hook_offset,
+            self.camera_offset,
+            self.estimator.params.length,
+        )[0]
+
+    def _apply(self, capture_time, measurement, attitude) -> None:
+        """Roll the filter back to the capture time, update, re-predict to now."""
+        if measurement is None:
+            return
+        self._last_detection = measurement
+        snapshots = list(self._snapshots)
+        index = next((i for i, s in enumerate(snapshots) if abs(s[0] - capture_time) < 1e-9), None)
+        f = self.estimator.filter
+        if index is None:  # older than the stored history: apply it now
+            self.estimator.update(measurement, attitude, self.hook_offset, self.camera_offset)
+            return
+        now_x, now_P = f.x.copy(), f.P.copy()
+        f.reset(snapshots[index][1], snapshots[index][2])
+        try:
+            self.estimator.update(measurement, attitude, self.hook_offset, self.camera_offset)
+        except ValueError:
+            f.reset(now_x, now_P)
+            return
+        replay = snapshots[index + 1 :]
+        self._snapshots = deque(snapshots[: index + 1])
+        for t, _, _, a in replay:
+            self.estimator.predict(a, self._period)
+            self._snapshots.append((t, f.x.copy(), f.P.copy(), a))
+
+    def _state(self, truth) -> SensedState:
+        nav = self._nav
+        if self.params.mode == "true":
+            return SensedState(
+                time=truth.time,
+                vehicle_position=truth.vehicle_position.copy(),
+                vehicle_velocity=truth.vehicle_velocity.copy(),
+                vehicle_acceleration=truth.vehicle_acceleration.copy(),
+                vehicle_attitude=truth.vehicle_attitude.copy(),
+                load_position=truth.load_position.copy(),
+                load_velocity=truth.load_velocity.copy(),
+                swing_angles=truth.swing_angles.copy(),
+                swing_rates=truth.swing_rates.copy(),
+                swing_covariance=np.zeros((4, 4)),
+                detection=None,
+                frames=0,
+                detections=0,
+            )
+        e = self.estimator
+        return SensedState(
+            time=truth.time,
+            vehicle_position=nav.position,
+            vehicle_velocity=nav.velocity,
+            vehicle_acceleration=nav.acceleration,
+            vehicle_attitude=nav.attitude,
+            load_position=e.load_position(nav.position, nav.attitude, self.hook_offset),
+            load_velocity=e.load_velocity(nav.velocity, nav.attitude, self.hook_offset),
+            swing_angles=e.swing_angles.copy(),
+            swing_rates=e.swing_rates.copy(),
+            swing_covariance=e.covariance.copy(),
+            detection=self._last_detection,
+            frames=self._frames,
+            detections=self._detections,
+        )

@@ -1,0 +1,428 @@
+"""The load UKF (Secs. 5.1-5.2): the exact pendulum against a Cartesian simulation, the
+paper's eqs. 58-59, the geometry, convergence and Monte Carlo consistency, and the load
+position bias that navigation errors cause (the paper's Fig. 13)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.spatial.transform import Rotation
+from scipy.stats import chi2
+
+from slung_env.frames import quaternion_to_matrix
+from slung_env.sensing.load_estimator import (
+    LoadEstimator,
+    LoadEstimatorParams,
+    angular_offset,
+    predicted_unit_vector,
+    propagate_swing,
+    swing_direction,
+    swing_dynamics,
+    swing_jacobian,
+    tangent_basis,
+)
+from slung_env.sensing.navigation import NavigationErrorParams, NavigationSolution
+from slung_env.units import FT
+
+PARAMS = LoadEstimatorParams()
+L, G = PARAMS.length, PARAMS.gravity
+E_Z = np.array([0.0, 0.0, 1.0])
+HOOK = np.array([0.0, 0.0, 0.2])  # [m] body, as VehicleParams.hook_offset
+CAMERA = np.array([0.3, 0.0, 0.4])  # [m] body, as VehicleParams.camera_offset
+DT = 0.01  # [s] flight-control period
+FRAME_STEPS = 13  # a camera frame every 0.13 s (the paper's 0.133 s processing time)
+
+
+def _hook_acceleration(t: float) -> np.ndarray:
+    return np.array([1.5 * np.sin(0.7 * t), 1.0 * np.cos(1.3 * t + 0.5), 0.8 * np.sin(0.9 * t)])
+
+
+def _cartesian(t, y, acceleration):
+    """Point mass on a rigid rod of length L from a pivot accelerating with a(t):
+    rho'' = g e_z - a + lambda rho, lambda from d^2/dt^2 |rho|^2 = 0."""
+    rho, v = y[:3], y[3:]
+    f = G * E_Z - acceleration(t)
+    lam = -(v @ v + rho @ f) / L**2
+    return np.concatenate((v, f + lam * rho))
+
+
+def _angles_from_cartesian(rho: np.ndarray) -> np.ndarray:
+    th = np.arctan2(rho[0], rho[2])
+    ph = np.arcsin(rho[1] / np.linalg.norm(rho, axis=0))
+    return np.stack((th, ph))
+
+
+def _solve_angles(x0, acceleration, model, t_eval):
+    sol = solve_ivp(
+        lambda t, x: swing_dynamics(x, acceleration(t), L, G, model),
+        (0.0, t_eval[-1]),
+        x0,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-12,
+        t_eval=t_eval,
+    )
+    return sol.y
+
+
+def test_exact_equations_match_a_cartesian_pendulum_with_an_accelerating_pivot():
+    """30 deg / -20 deg with rates, the hook accelerating in all three axes: the exact
+    angle equations and the constrained Cartesian simulation agree over 20 s."""
+    x0 = np.array([np.radians(30.0), np.radians(-20.0), 0.2, -0.15])
+    t = np.linspace(0.0, 20.0, 401)
+    rho0 = L * swing_direction(x0[:2])
+    v0 = L * swing_jacobian(x0[:2]) @ x0[2:]
+    cart = solve_ivp(
+        _cartesian,
+        (0.0, 20.0),
+        np.concatenate((rho0, v0)),
+        args=(_hook_acceleration,),
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-12,
+        t_eval=t,
+    )
+    assert np.max(np.abs(np.linalg.norm(cart.y[:3], axis=0) - L)) < 1e-8  # the rod holds
+    reference = _angles_from_cartesian(cart.y[:3])
+    exact = _solve_angles(x0, _hook_acceleration, "exact", t)
+    assert np.max(np.abs(exact[:2] - reference)) < 1e-6
+    paper = _solve_angles(x0, _hook_acceleration, "paper", t)
+    assert np.max(np.abs(paper[:2] - reference)) > 0.1  # eqs. 58-59 are far off here
+
+
+def test_paper_equations_agree_for_small_angles_only():
+    t = np.linspace(0.0, 20.0, 401)
+    # 1 deg, gentle forcing: the forms differ by second-order terms only
+    small = np.array([np.radians(1.0), np.radians(-0.5), 0.0, 0.0])
+    gentle = lambda s: 0.02 * _hook_acceleration(s)  # noqa: E731
+    exact = _solve_angles(small, gentle, "exact", t)
+    paper = _solve_angles(small, gentle, "paper", t)
+    amplitude = np.max(np.abs(exact[:2]))
+    assert np.max(np.abs(exact[:2] - paper[:2])) < 2e-3 * amplitude
+    # 30 deg with velocity, no forcing: cos(phi) and the velocity products matter
+    large = np.array([np.radians(30.0), 0.0, 0.0, 0.3])
+    still = lambda s: np.zeros(3)  # noqa: E731
+    exact = _solve_angles(large, still, "exact", t)
+    paper = _solve_angles(large, still, "paper", t)
+    assert np.max(np.abs(exact[:2] - paper[:2])) > 0.05
+
+
+def test_rk4_step_at_the_control_period_matches_the_ode_solution():
+    x0 = np.array([np.radians(25.0), np.radians(10.0), -0.1, 0.2])
+    a = np.array([0.8, -0.5, 0.3])  # held, as in predict
+    x = x0.copy()
+    for _ in range(2000):
+        x = propagate_swing(x, a, DT, L, G)
+    reference = _solve_angles(x0, lambda s: a, "exact", np.array([20.0]))[:, -1]
+    np.testing.assert_allclose(x, reference, rtol=0, atol=1e-8)
+    batch = propagate_swing(np.stack((x0, -x0)), a, DT, L, G, substeps=3)
+    np.testing.assert_allclose(batch[0], propagate_swing(x0, a, DT, L, G), atol=1e-10)
+
+
+def test_velocity_jacobian_is_the_papers_matrix_and_the_derivative_of_n():
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        th, ph = rng.uniform(-1.0, 1.0, 2)
+        paper = np.array(
+            [
+                [np.cos(th) * np.cos(ph), -np.sin(th) * np.sin(ph)],
+                [0.0, np.cos(ph)],
+                [-np.sin(th) * np.cos(ph), -np.cos(th) * np.sin(ph)],
+            ]
+        )
+        J = swing_jacobian([th, ph])
+        np.testing.assert_allclose(J, paper, atol=1e-15)
+        h = 1e-6
+        numeric = np.stack(
+            [
+                (swing_direction([th + h, ph]) - swing_direction([th - h, ph])) / (2 * h),
+                (swing_direction([th, ph + h]) - swing_direction([th, ph - h])) / (2 * h),
+            ],
+            axis=1,
+        )
+        np.testing.assert_allclose(J, numeric, atol=1e-9)
+
+
+def test_measurement_model_is_eq60_geometry():
+    """The predicted unit vector equals (lid - camera) in NED rotated into the body."""
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        q = Rotation.random(random_state=rng).as_quat(scalar_first=True)
+        C = quaternion_to_matrix(q)
+        x = np.concatenate((rng.uniform(-0.5, 0.5, 2), np.zeros(2)))
+        cg = rng.standard_normal(3)
+        lid = cg + C @ HOOK + L * swing_direction(x[:2])
+        d = C.T @ (lid - (cg + C @ CAMERA))
+        v = predicted_unit_vector(x[None], C, HOOK, CAMERA, L)[0]
+        np.testing.assert_allclose(v, d / np.linalg.norm(d), atol=1e-14)
+
+
+def _exp_map(u: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    """The unit vector at angular offset delta (2,) [rad] from u along tangent_basis(u)."""
+    angle = float(np.linalg.norm(delta))
+    if angle == 0.0:
+        return u.copy()
+    return np.cos(angle) * u + np.sin(angle) * (delta @ tangent_basis(u)) / angle
+
+
+def test_angular_offset_inverts_the_exponential_map():
+    rng = np.random.default_rng(2)
+    for scale in (1e-14, 1e-3, 0.5):
+        u = rng.standard_normal(3)
+        u /= np.linalg.norm(u)
+        basis = tangent_basis(u)
+        np.testing.assert_allclose(basis @ basis.T, np.eye(2), atol=1e-15)
+        np.testing.assert_allclose(basis @ u, 0.0, atol=1e-15)
+        deltas = scale * rng.standard_normal((5, 2))
+        v = np.array([_exp_map(u, d) for d in deltas])
+        np.testing.assert_allclose(angular_offset(v, u, basis), deltas, rtol=1e-9, atol=1e-15)
+    down = np.array([0.0, 0.0, 1.0])  # downward camera: e1, e2 are body x, y
+    np.testing.assert_allclose(tangent_basis(down), [[1, 0, 0], [0, 1, 0]], atol=1e-15)
+
+
+# -- the filter on simulated truth --------------------------------------------------------
+
+
+def _attitude(t: float, phase: np.ndarray) -> np.ndarray:
+    rotvec = [0.05 * np.sin(0.4 * t + phase[0]), 0.05 * np.sin(0.35 * t + phase[1]), 0.3]
+    return Rotation.from_rotvec(rotvec).as_quat(scalar_first=True)
+
+
+def _run(seed: int, duration: float, x_true0=None):
+    """Truth from the exact model with the filter's own process noise Q and camera noise R,
+    error-free navigation. Returns (times, errors (K, 4), covariances (K, 4, 4), nis (K,))
+    at the K camera updates."""
+    rng = np.random.default_rng(seed)
+    est = LoadEstimator(PARAMS)
+    P0 = PARAMS.initial_covariance
+    x = rng.multivariate_normal(np.zeros(4), P0) if x_true0 is None else np.array(x_true0)
+    chol_q = np.linalg.cholesky(PARAMS.process_covariance(DT))
+    phase = rng.uniform(0.0, 2.0 * np.pi, 3)
+    sigma = PARAMS.measurement_sigma
+    times, errors, covariances, nis = [], [], [], []
+    for k in range(round(duration / DT)):
+        a = 0.5 * _hook_acceleration(k * DT + phase[2])
+        x = propagate_swing(x, a, DT, L, G) + chol_q @ rng.standard_normal(4)
+        est.predict(a, DT)
+        if (k + 1) % FRAME_STEPS:
+            continue
+        q = _attitude((k + 1) * DT, phase)
+        u = predicted_unit_vector(x[None], quaternion_to_matrix(q), HOOK, CAMERA, L)[0]
+        assert est.update(_exp_map(u, sigma * rng.standard_normal(2)), q, HOOK, CAMERA)
+        times.append((k + 1) * DT)
+        errors.append(x - est.state)
+        covariances.append(est.covariance)
+        nis.append(est.nis)
+    return np.array(times), np.array(errors), np.array(covariances), np.array(nis)
+
+
+def test_converges_from_a_20_degree_initial_error():
+    x_true0 = [np.radians(20.0) / np.sqrt(2), -np.radians(20.0) / np.sqrt(2), 0.0, 0.0]
+    t, e, P, _ = _run(5, 6.0, x_true0)
+    assert np.degrees(np.linalg.norm(x_true0[:2])) == pytest.approx(20.0)
+    late = t >= 3.0
+    assert np.degrees(np.max(np.abs(e[late, :2]))) < 0.2  # from 20 deg to < 0.2 deg
+    assert np.degrees(np.max(np.abs(e[late, 2:]))) < 1.5  # [deg/s]
+    sigmas = np.sqrt(np.diagonal(P[late], axis1=1, axis2=2))
+    assert np.all(np.abs(e[late]) < 4.0 * sigmas)
+
+
+def test_nees_and_nis_are_consistent_over_monte_carlo_runs():
+    """50 runs x 20 s, initial states drawn from P0 (20 deg on the angles). The run-averaged
+    NEES (4 dof) and NIS (2 dof) lie in their 95 % chi-square bounds: overall, and at >= 85 %
+    of the update times (95 % expected)."""
+    runs = 50
+    nees, nis = [], []
+    for seed in range(runs):
+        _, e, P, nis_run = _run(100 + seed, 20.0)
+        nees.append(np.einsum("ki,kij,kj->k", e, np.linalg.inv(P), e))
+        nis.append(nis_run)
+    nees, nis = np.array(nees), np.array(nis)
+    for values, dof in ((nees, 4), (nis, 2)):
+        lo, hi = chi2.ppf([0.025, 0.975], dof * runs) / runs
+        per_time = values.mean(axis=0)
+        assert lo < values.mean() < hi, (dof, values.mean(), lo, hi)
+        assert np.mean((per_time > lo) & (per_time < hi)) >= 0.85
+
+
+# -- navigation errors: the bias of the paper's Fig. 13 -------------------------------------
+
+
+def _hover_with_navigation(nav_params, seed: int, duration: float, noise: bool = True):
+    """A hovering vehicle (level within 1 deg, heading 0.5 rad) with the load hanging still;
+    the filter is driven by the navigation solution, the camera sees the true geometry.
+    Returns the time means over t >= 10 s of: the lid estimate's error relative to the hook
+    (3,), L eps x n (3,) with eps the navigation tilt error, the total lid-position error (3,)
+    and the navigation position error (3,)."""
+    rng = np.random.default_rng(seed)
+    nav = NavigationSolution(nav_params, np.random.default_rng(seed + 1))
+    est = LoadEstimator(PARAMS)
+    q = Rotation.from_rotvec([0.02, -0.01, 0.5]).as_quat(scalar_first=True)
+    C = quaternion_to_matrix(q)
+    position = np.array([0.0, 0.0, -30.0])
+    n_true = swing_direction(np.zeros(2))  # hanging straight down
+    lid = position + C @ HOOK + L * n_true
+    u = predicted_unit_vector(np.zeros((1, 4)), C, HOOK, CAMERA, L)[0]
+    sigma = PARAMS.measurement_sigma if noise else 0.0
+    rows = []
+    for k in range(round(duration / DT)):
+        solution = nav.measure(position, np.zeros(3), np.zeros(3), q, DT)
+        est.predict(solution.acceleration, DT)
+        if (k + 1) % FRAME_STEPS == 0:
+            est.update(_exp_map(u, sigma * rng.standard_normal(2)), solution.attitude, HOOK, CAMERA)
+        if k * DT >= 10.0:
+            relative = L * (swing_direction(est.swing_angles) - n_true)
+            predicted = L * np.cross(nav.errors.attitude, n_true)
+            total = est.load_position(solution.position, solution.attitude, HOOK) - lid
+            rows.append(np.concatenate((relative, predicted, total, nav.errors.position)))
+    return np.split(np.mean(rows, axis=0), 4)
+
+
+def test_navigation_tilt_error_biases_the_load_position_by_L_eps():
+    """Fig. 13's bias: a tilt error eps of the navigation attitude moves the lid estimate by
+    L eps x n = L (eps_y, -eps_x, 0) for a hanging load (both the measurement's body -> NED
+    rotation and the INS gravity compensation are tilted by eps). With the default 0.3 deg
+    tilt sigma that is L sigma = 7.3 cm = 0.24 ft per horizontal axis (1 sigma); the seeds
+    here give 1-13 cm. Position and velocity errors, bias and noise are on (the defaults)."""
+    assert L * NavigationErrorParams().tilt_sigma == pytest.approx(0.0734, abs=5e-4)
+    sizes = []
+    for seed in (0, 1, 2):
+        relative, predicted, total, nav_position = _hover_with_navigation(
+            NavigationErrorParams(), seed, 40.0
+        )
+        # size and sign: within 10 % + 5 mm of L eps x n on each horizontal axis
+        np.testing.assert_allclose(relative[:2], predicted[:2], rtol=0.1, atol=5e-3)
+        assert abs(relative[2]) < 2e-3  # a tilt moves the lid sideways, not down
+        # the total lid error adds the navigation position error (and a mm from C^ r_ha)
+        np.testing.assert_allclose(total, relative + nav_position, atol=3e-3)
+        sizes.append(np.max(np.abs(relative[:2])))
+    assert 0.01 < max(sizes) < 0.25  # cm-sized to 0.8 ft: the Fig. 13 order
+
+
+def test_accelerometer_bias_alone_leaves_a_millimetre_offset_against_the_bias():
+    """A constant acceleration error b conflicts with the camera; the lid estimate keeps
+    on average -0.0385 s^2 x b (1/37 of the L b / g the pendulum alone would settle to;
+    -0.023 s^2 right after a frame, -0.056 s^2 just before the next): 0.77 mm against a
+    2 mg bias, opposite to it. Noise-free camera, level hover."""
+    b = np.array([0.02, -0.05, 0.0])  # [m/s^2] NED
+    est = LoadEstimator(PARAMS)
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    u = predicted_unit_vector(np.zeros((1, 4)), np.eye(3), HOOK, CAMERA, L)[0]
+    offsets = []
+    for k in range(round(40.0 / DT)):
+        est.predict(b, DT)
+        if (k + 1) % FRAME_STEPS == 0:
+            est.update(u, q, HOOK, CAMERA)
+        if k * DT >= 20.0:
+            offsets.append(L * swing_direction(est.swing_angles)[:2])
+    offset = np.mean(offsets, axis=0)
+    np.testing.assert_allclose(offset, -0.0385 * b[:2], rtol=0.05)
+    assert np.all(np.abs(offset) < 0.05 * L * np.abs(b[:2]) / G)
+    # through the navigation model (bias in the body frame, level, no other errors)
+    only_bias = NavigationErrorParams(
+        position_sigma=0.0,
+        velocity_sigma=0.0,
+        tilt_sigma=0.0,
+        heading_sigma=0.0,
+        acceleration_noise_density=0.0,
+    )
+    relative, _, _, _ = _hover_with_navigation(only_bias, 3, 30.0, noise=False)
+    assert np.max(np.abs(relative)) < 5e-3
+
+
+# -- API and input checks -------------------------------------------------------------------
+
+
+def test_update_without_detection_does_nothing():
+    est = LoadEstimator()
+    est.predict(np.zeros(3), DT)
+    x, P = est.state, est.covariance
+    assert est.update(None, [1.0, 0, 0, 0], HOOK, CAMERA) is False
+    np.testing.assert_array_equal(est.state, x)
+    np.testing.assert_array_equal(est.covariance, P)
+    assert np.isnan(est.nis) and est.updates == 0
+
+
+def test_defaults_and_outputs():
+    p = LoadEstimatorParams()
+    assert p.length == pytest.approx(46.0 * FT)
+    assert p.measurement_sigma == pytest.approx(np.radians(57.5) / 1360 * np.sqrt(2.0))
+    np.testing.assert_allclose(np.sqrt(np.diag(p.initial_covariance))[:2], np.radians(20.0))
+    Q = p.process_covariance(DT)
+    np.testing.assert_allclose(Q[2, 2], 1e-4 * DT)
+    np.testing.assert_allclose(Q[0, 2], 1e-4 * DT**2 / 2)
+    x0 = np.array([0.1, -0.2, 0.05, 0.03])
+    est = LoadEstimator(p, x0=x0)
+    np.testing.assert_array_equal(est.swing_angles, x0[:2])
+    np.testing.assert_array_equal(est.swing_rates, x0[2:])
+    assert est.covariance.shape == (4, 4)
+    # load position and velocity (Sec. 5.1) against a finite difference of the geometry
+    w = np.array([0.1, -0.2, 0.3])  # [rad/s] body rates
+    q0 = Rotation.from_rotvec([0.1, 0.0, 0.4])
+    v_h = np.array([1.0, 2.0, -0.5])
+
+    def position(t):
+        est.reset(x0=x0 + t * np.concatenate((x0[2:], np.zeros(2))))
+        q = (q0 * Rotation.from_rotvec(w * t)).as_quat(scalar_first=True)
+        return est.load_position(v_h * t, q, HOOK)
+
+    h = 1e-6
+    numeric = (position(h) - position(-h)) / (2 * h)
+    est.reset(x0=x0)
+    velocity = est.load_velocity(v_h, q0.as_quat(scalar_first=True), HOOK, w)
+    np.testing.assert_allclose(velocity, numeric, atol=1e-7)
+
+
+def test_process_noise_follows_the_predict_period():
+    est = LoadEstimator()
+    for dt in (0.01, 0.1, 0.02, 0.01):
+        est.reset(P0=1e-12 * np.eye(4))  # so that the predicted P is Q(dt) within 1e-11
+        est.predict(np.zeros(3), dt)
+        np.testing.assert_array_equal(est.filter.Q, PARAMS.process_covariance(dt))
+        np.testing.assert_allclose(est.covariance, PARAMS.process_covariance(dt), atol=1e-11)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("length", 0.0, "length: must be a finite number > 0"),
+        ("gravity", np.nan, "gravity: must be a finite number > 0"),
+        ("model", "linear", r"model: must be one of \('exact', 'paper'\)"),
+        ("substeps", 0, "substeps: must be an integer >= 1"),
+        ("swing_acceleration_psd", -1.0, "swing_acceleration_psd: must be"),
+        ("detector_jitter", -1.0, "detector_jitter: must be a finite number >= 0"),
+        ("initial_angle_sigma", 0.0, "initial_angle_sigma: must be"),
+        ("sigma_alpha", 0.0, "sigma_alpha: must be a finite number > 0"),
+    ],
+)
+def test_bad_parameters_raise(field, value, match):
+    with pytest.raises(ValueError, match=match):
+        LoadEstimatorParams(**{field: value})
+
+
+def test_bad_inputs_raise():
+    est = LoadEstimator()
+    q = [1.0, 0.0, 0.0, 0.0]
+    with pytest.raises(ValueError, match="acceleration_hook_ned: must be finite"):
+        est.predict([np.nan, 0, 0], DT)
+    with pytest.raises(ValueError, match="acceleration_hook_ned: expected shape"):
+        est.predict([0, 0], DT)
+    with pytest.raises(ValueError, match="dt: must be a finite number > 0"):
+        est.predict(np.zeros(3), 0.0)
+    with pytest.raises(ValueError, match="unit_vector_body: must have norm 1"):
+        est.update([0.0, 0.0, 2.0], q, HOOK, CAMERA)
+    with pytest.raises(ValueError, match="unit_vector_body: must be finite"):
+        est.update([np.nan, 0.0, 1.0], q, HOOK, CAMERA)
+    with pytest.raises(ValueError, match="attitude: must be a finite nonzero"):
+        est.update([0.0, 0.0, 1.0], [0.0, 0, 0, 0], HOOK, CAMERA)
+    with pytest.raises(ValueError, match="hook_offset: expected shape"):
+        est.update([0.0, 0.0, 1.0], q, [0.0, 0.2], CAMERA)
+    with pytest.raises(ValueError, match="camera_offset: must be finite"):
+        est.update([0.0, 0.0, 1.0], q, HOOK, [np.inf, 0, 0])
+    with pytest.raises(ValueError, match="P0: must be symmetric positive definite"):
+        LoadEstimator(P0=np.zeros((4, 4)))
+    with pytest.raises(ValueError, match="x0: expected shape"):
+        LoadEstimator(x0=np.zeros(2))
+    with pytest.raises(ValueError, match="model: must be one of"):
+        swing_dynamics(np.zeros(4), np.zeros(3), L, G, model="small-angle")
