@@ -236,7 +236,9 @@ class LoadSensing:
             f.reset(now_x, now_P)
             return
         replay = snapshots[index + 1 :]
-        self._snapshots = deque(snapshots[: index + 1])
+        t_c, _, _, a_c = snapshots[index]
+        self._snapshots = deque(snapshots[:index])
+        self._snapshots.append((t_c, f.x.copy(), f.P.copy(), a_c))  # now includes the update
         for t, _, _, a in replay:
             self.estimator.predict(a, self._period)
             self._snapshots.append((t, f.x.copy(), f.P.copy(), a))

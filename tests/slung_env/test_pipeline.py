@@ -1,0 +1,82 @@
+"""The sensing pipeline: frame timing, latency by rollback and replay, modes, bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from slung_env.sensing.pipeline import LoadSensing, SensingParams
+from slung_env.sim.world import World
+from slung_env.units import FT
+
+
+def fly(params: SensingParams, steps: int = 60, seed: int = 3):
+    """A kicked hover under a hold command; returns the pipeline and its states per step."""
+    world = World(seed=seed)
+    truth = world.reset(np.array([0.0, 0.0, -20.0]))
+    world.set_load_velocity([5.0 * FT, 1.0, 0.0])
+    truth = world.truth()
+    vp = world.params.vehicle
+    sensing = LoadSensing(params, vp.hook_offset, vp.camera_offset, np.random.default_rng(seed))
+    states = [sensing.reset(truth)]
+    hold = np.concatenate([truth.vehicle_position, np.zeros(6)])
+    for _ in range(steps):
+        truth = world.step(hold, 0.1)
+        states.append(sensing.after_step(truth, world.last_ticks))
+    return sensing, states
+
+
+def test_latency_is_handled_exactly_by_rollback_and_replay():
+    delayed, _ = fly(SensingParams(mode="synthetic"))
+    prompt, states = fly(SensingParams(mode="synthetic", latency=0.0))
+    by_time = {round(s.time, 6): s for s in states}
+    history = list(delayed._snapshots)
+    horizon = history[-1][0] - 0.133 - 0.2  # every frame captured before this has arrived
+    compared = 0
+    for t, x, _, _ in history:
+        key = round(t, 6)
+        if t <= horizon and key in by_time:
+            np.testing.assert_allclose(x[:2], by_time[key].swing_angles, atol=1e-12)
+            compared += 1
+    assert compared >= 2
+    # the delay costs freshness: the latest estimate differs from the prompt one
+    assert not np.allclose(delayed.estimator.state, prompt.estimator.state)
+
+
+def test_frames_arrive_at_the_paper_rate_and_the_estimate_tracks_the_swing():
+    _, states = fly(SensingParams(mode="synthetic"), steps=100)
+    assert states[-1].frames == pytest.approx(10.0 / 0.133, abs=1.5)
+    assert states[-1].detections >= 0.9 * states[-1].frames
+    # after a second of frames the swing estimate follows the truth within a few mrad
+    world = World(seed=3)
+    world.reset(np.array([0.0, 0.0, -20.0]))
+    world.set_load_velocity([5.0 * FT, 1.0, 0.0])
+    hold = np.concatenate([world.truth().vehicle_position, np.zeros(6)])
+    for state in states[1:]:
+        truth = world.step(hold, 0.1)
+        if state.time > 2.0:
+            assert np.max(np.abs(state.swing_angles - truth.swing_angles)) < 0.01
+
+
+def test_true_mode_passes_the_truth():
+    _, states = fly(SensingParams(mode="true"), steps=5)
+    assert states[-1].frames == 0
+    assert np.all(states[-1].swing_covariance == 0.0)
+
+
+def test_bad_parameters():
+    with pytest.raises(ValueError, match="mode: must be one of"):
+        SensingParams(mode="radar")
+    with pytest.raises(ValueError, match="dropout"):
+        SensingParams(dropout=1.0)
+    with pytest.raises(ValueError, match="frame_period"):
+        SensingParams(frame_period=0.0)
+    with pytest.raises(ValueError, match="camera_measure"):
+        LoadSensing(
+            dataclasses.replace(SensingParams(), mode="camera"),
+            np.zeros(3),
+            np.zeros(3),
+            np.random.default_rng(0),
+        )
