@@ -28,9 +28,11 @@ saturated and counted in `info["saturated"]`; a non-finite entry raises ValueErr
 | reference_position | (4, 3) | load reference now, 1, 2, 4 s ahead (m) | NED |
 | reference_velocity | (4, 3) | the same (m/s) | NED |
 
-`observation_mode`: "synthetic" (default for now): the navigation solution with its errors and
-the load UKF fed with the detector's geometric output plus pixel noise and drop-outs, one
-frame per 0.133 s with that latency (`slung_env.sensing.pipeline`); "true": the truth (the
+`observation_mode`: "camera" (default, the paper's pipeline): the navigation solution with its
+errors and the load UKF fed by the white-disk detector on rendered frames (1360 x 1024, or
+smaller with `camera_scale`), one frame per 0.133 s with that latency
+(`slung_env.sensing.pipeline`); "synthetic": the same without rendering, the detector's
+geometric output plus pixel noise and drop-outs (fast, for training); "true": the truth (the
 paper's error-free Sec. 7.3). The truth is always in `info["truth"]`, never in the
 observation otherwise.
 
@@ -79,13 +81,14 @@ from slung_env.observation import (
     VEHICLE_VELOCITY,
     split_action,
 )
-from slung_env.scene import render_scene
+from slung_env.scene import camera_panel, render_scene
+from slung_env.sensing.camera_sensor import CameraSensor
 from slung_env.sensing.pipeline import LoadSensing, SensedState, SensingParams
 from slung_env.sim.wind import WindParams
 from slung_env.sim.world import SimulationError, Truth, World, WorldParams
 
 ObservationMode = Literal["true", "synthetic", "camera"]
-OBSERVATION_MODES = ("true", "synthetic")  # "camera" joins with the renderer and detector
+OBSERVATION_MODES = ("camera", "synthetic", "true")
 LOOKAHEAD = np.array([0.0, 1.0, 2.0, 4.0])  # [s] reference samples in the observation
 SWING_ANGLES = "swing_angles"
 SWING_RATES = "swing_rates"
@@ -152,7 +155,8 @@ class SlungLoadEnv(gym.Env):
         wind_speed: float = 0.0,
         wind_direction: float = 0.0,
         turbulence: str = "none",
-        observation_mode: ObservationMode = "synthetic",
+        observation_mode: ObservationMode = "camera",
+        camera_scale: int = 1,
         guidance_period: float = 0.1,
         world: WorldParams | None = None,
         sensing: SensingParams | None = None,
@@ -188,7 +192,10 @@ class SlungLoadEnv(gym.Env):
                 f"randomization: expected a DomainRandomization, got {type(randomization)}"
             )
         self.randomization = randomization
-        self.sensing_params = sensing or SensingParams()
+        sensing = sensing or SensingParams()
+        self.sensing_params = dataclasses.replace(
+            sensing, camera=dataclasses.replace(sensing.camera, scale=camera_scale)
+        )
         self.charge_latency = bool(charge_latency)
         self._compute_time = 0.0
         self._previous_command: np.ndarray | None = None
@@ -250,11 +257,21 @@ class SlungLoadEnv(gym.Env):
         if self.randomization is not None:
             params, drawn = self.randomization.sample(self.np_random, params)
         self._world = World(params, seed=world_seed)
+        sp = dataclasses.replace(self.sensing_params, mode=self.observation_mode)
+        self._camera = None
+        if self.observation_mode == "camera":
+            self._camera = CameraSensor(
+                sp.camera,
+                sp.detector,
+                params.vehicle.camera_offset,
+                np.random.default_rng(world_seed + 2),
+            )
         self._sensing = LoadSensing(
-            dataclasses.replace(self.sensing_params, mode=self.observation_mode),
+            sp,
             params.vehicle.hook_offset,
             params.vehicle.camera_offset,
             np.random.default_rng(world_seed + 1),
+            camera_measure=self._camera,
         )
         self._previous_command = None
         self._compute_time = 0.0
@@ -307,12 +324,15 @@ class SlungLoadEnv(gym.Env):
         if self.render_mode is None or self._truth is None:
             return None
         t = self._truth.time
-        return render_scene(
+        scene = render_scene(
             self._truth,
             self.task.load_reference(t).position,
             self.task.vehicle_reference(t).position,
             t,
         )
+        if self._camera is None or self._camera.last_frame is None:
+            return scene
+        return np.hstack([scene, camera_panel(self._camera, scene.shape[0])])
 
     def charge_compute_time(self, seconds: float) -> None:
         """With `charge_latency`, the next command starts `seconds` late (rounded up to the

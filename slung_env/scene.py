@@ -65,3 +65,24 @@ def render_scene(truth, load_reference, vehicle_reference, time: float) -> np.nd
         1,
     )
     return image
+
+
+def camera_panel(camera, height: int) -> np.ndarray:
+    """The last camera frame as RGB, `height` rows tall, with the detection circled (red)."""
+    frame = camera.last_frame
+    rgb = cv2.cvtColor(frame, cv2.COLOR_GRAY2RGB)
+    detection = camera.last_detection
+    if detection is not None:
+        rows, cols = camera.model.offset_to_index(detection.px, detection.py)
+        scale = frame.shape[1] / camera.model.params.width
+        radius = max(3, round(2 * detection.radius_px * scale))
+        cv2.circle(
+            rgb,
+            (round(float(cols)), round(float(rows))),
+            radius,
+            (220, 30, 30),
+            max(1, frame.shape[1] // 400),
+            cv2.LINE_AA,
+        )
+    width = round(frame.shape[1] * height / frame.shape[0])
+    return cv2.resize(rgb, (width, height), interpolation=cv2.INTER_AREA)

@@ -31,6 +31,8 @@ from typing import Literal
 import numpy as np
 
 from slung_env.frames import quaternion_to_matrix
+from slung_env.sensing.camera import CameraParams
+from slung_env.sensing.detector import DetectorParams
 from slung_env.sensing.load_estimator import LoadEstimator, LoadEstimatorParams
 from slung_env.sensing.navigation import NavigationErrorParams, NavigationSolution
 
@@ -38,8 +40,6 @@ SensingMode = Literal["camera", "synthetic", "true"]
 SENSING_MODES = ("camera", "synthetic", "true")
 FRAME_PERIOD = 0.133  # [s] one frame processed per 0.133 s; Sec. 8
 FRAME_LATENCY = 0.133  # [s] its processing time; Sec. 8
-FIELD_OF_VIEW = np.radians(57.5)  # [rad] horizontal; E: the 8 mm lens row of PARAMETERS.md
-IMAGE_WIDTH, IMAGE_HEIGHT = 1360, 1024  # [px] Prosilica GC1380; PARAMETERS.md
 
 
 @dataclass(frozen=True)
@@ -53,14 +53,13 @@ class SensingParams:
     latency: float = FRAME_LATENCY  # [s] Sec. 8
     pixel_noise: float = 1.0  # [px] synthetic mode; E: the detector's sub-pixel jitter
     dropout: float = 0.02  # synthetic mode: probability a frame has no detection; E
-    field_of_view: float = FIELD_OF_VIEW  # [rad] horizontal
-    image_width: int = IMAGE_WIDTH  # [px]
-    image_height: int = IMAGE_HEIGHT  # [px]
+    camera: CameraParams = field(default_factory=CameraParams)  # the camera mode's camera
+    detector: DetectorParams = field(default_factory=DetectorParams)  # and its detector
 
     def __post_init__(self) -> None:
         if self.mode not in SENSING_MODES:
             raise ValueError(f"mode: must be one of {SENSING_MODES}, got {self.mode!r}")
-        for name in ("frame_period", "field_of_view"):
+        for name in ("frame_period",):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
@@ -74,7 +73,7 @@ class SensingParams:
     @property
     def radians_per_pixel(self) -> float:
         """rho of eq. 63 [rad/px]."""
-        return self.field_of_view / self.image_width
+        return self.camera.field_of_view / self.camera.width
 
 
 @dataclass(frozen=True)
@@ -193,7 +192,7 @@ class LoadSensing:
         d = R.T @ (truth.attachment_position - camera)
         u = d / np.linalg.norm(d)
         # out of view: the boresight is body +z (downward camera)
-        half_diagonal = 0.5 * p.radians_per_pixel * np.hypot(p.image_width, p.image_height)
+        half_diagonal = 0.5 * p.radians_per_pixel * np.hypot(p.camera.width, p.camera.height)
         if np.arccos(np.clip(u[2], -1.0, 1.0)) > half_diagonal:
             return None
         if self.rng.random() < p.dropout:
