@@ -204,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "which",
         nargs="?",
-        choices=("integrators", "guidance", "world", "all"),
+        choices=("integrators", "guidance", "world", "detector", "all"),
         default="all",
         help="which benchmark (default: all)",
     )
@@ -220,6 +220,11 @@ def main(argv: list[str] | None = None) -> int:
         from slung_env.sim.bench import format_world_table, world_benchmark
 
         print(format_world_table(world_benchmark(repeats=min(args.repeats, 5))))
+    if args.which in ("detector", "all"):
+        from slung_env.sensing.bench import detector_benchmark, format_detector_table
+
+        rows = detector_benchmark(frames=60, rng=np.random.default_rng(0), repeats=7)
+        print(format_detector_table(rows))
     return 0
 
 

@@ -51,8 +51,9 @@ the registered ids).
 ## Arguments
 maneuver ("hover", "waypoint", "circle", "waypoint_smooth"), kicks (override the maneuver's),
 wind_speed [m/s], wind_direction [rad], turbulence ("none", "light", "moderate", "severe"),
-observation_mode ("true" now; "camera", "synthetic" with the sensing layer),
-guidance_period [s], world (a `WorldParams`).
+observation_mode ("camera", "synthetic", "true"), navigation_errors (bool), camera_scale
+(render every n-th pixel), guidance_period [s], world (`WorldParams`), sensing
+(`SensingParams`), randomization (`DomainRandomization`), charge_latency (bool), render_mode.
 
 ## Version History
 - v0: first version.
@@ -83,6 +84,7 @@ from slung_env.observation import (
 )
 from slung_env.scene import camera_panel, render_scene
 from slung_env.sensing.camera_sensor import CameraSensor
+from slung_env.sensing.navigation import NavigationErrorParams
 from slung_env.sensing.pipeline import LoadSensing, SensedState, SensingParams
 from slung_env.sim.wind import WindParams
 from slung_env.sim.world import SimulationError, Truth, World, WorldParams
@@ -156,6 +158,7 @@ class SlungLoadEnv(gym.Env):
         wind_direction: float = 0.0,
         turbulence: str = "none",
         observation_mode: ObservationMode = "camera",
+        navigation_errors: bool = True,
         camera_scale: int = 1,
         guidance_period: float = 0.1,
         world: WorldParams | None = None,
@@ -193,8 +196,11 @@ class SlungLoadEnv(gym.Env):
             )
         self.randomization = randomization
         sensing = sensing or SensingParams()
+        navigation = sensing.navigation if navigation_errors else NavigationErrorParams.error_free()
         self.sensing_params = dataclasses.replace(
-            sensing, camera=dataclasses.replace(sensing.camera, scale=camera_scale)
+            sensing,
+            camera=dataclasses.replace(sensing.camera, scale=camera_scale),
+            navigation=navigation,
         )
         self.charge_latency = bool(charge_latency)
         self._compute_time = 0.0
@@ -317,6 +323,8 @@ class SlungLoadEnv(gym.Env):
         }
         truncated = not terminated and self._truth.time >= self.task.episode_length - 1e-9
         info["frames"], info["detections"] = self._sensed.frames, self._sensed.detections
+        info["detection"] = self._sensed.detection  # last measured unit vector (body) or None
+        info["compute_time"] = self._compute_time  # charged for this step (charge_latency)
         return self._observation(self._sensed), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:

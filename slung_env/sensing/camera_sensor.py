@@ -13,6 +13,7 @@ import numpy as np
 from slung_env.frames import quaternion_to_matrix
 from slung_env.sensing.camera import CameraModel, CameraParams, Renderer
 from slung_env.sensing.detector import Detection, DetectorParams, DiskDetector
+from slung_env.units import FT
 
 LID_RADIUS = 0.12  # [m]; E: the 0.24 m bucket of PARAMETERS.md
 
@@ -36,6 +37,7 @@ class CameraSensor:
         rng: np.random.Generator,
         distractors=(),
         lid_radius: float = LID_RADIUS,
+        nominal_range: float = 46.0 * FT,
     ) -> None:
         self.model = CameraModel(camera)
         self.renderer = Renderer(camera, rng)
@@ -43,6 +45,7 @@ class CameraSensor:
         self.camera_offset = np.asarray(camera_offset, dtype=np.float64)
         self.distractors = tuple(distractors)
         self.lid_radius = float(lid_radius)
+        self.nominal_range = float(nominal_range)  # [m] camera to lid, about the line length
         self.last_frame: np.ndarray | None = None
         self.last_detection: Detection | None = None
 
@@ -59,8 +62,8 @@ class CameraSensor:
             px, py = self.model.body_to_pixel(np.asarray(predicted_body, dtype=np.float64))
             if bool(np.all(self.model.in_image(px, py))):
                 predicted_pixel = np.array([float(px), float(py)])
-            range_estimate = float(np.linalg.norm(lid - camera))  # ~ the line length
-            expected = self.model.projected_radius_px(self.lid_radius, range_estimate)
+            # the lid's size from the nominal range (the line's length), never from the truth
+            expected = self.model.projected_radius_px(self.lid_radius, self.nominal_range)
         detection = self.detector.detect(frame, predicted_pixel, expected)
         self.last_frame, self.last_detection = frame, detection
         if detection is None:

@@ -295,7 +295,7 @@ def _scores(
             bright = 0
             for m in range(ring.shape[0]):
                 a, b = u + ring[m, 0], v + ring[m, 1]
-                if (0 <= a < h and 0 <= b < w) and gray[a, b] > ring_max:
+                if not (0 <= a < h and 0 <= b < w) or gray[a, b] > ring_max:
                     bright += 1
             if bright > max_bright_fraction * ring.shape[0]:
                 out[k] = -np.inf
@@ -572,6 +572,8 @@ class DiskDetector:
             total, outer, cr, cc = self._centroid(gray, rows[best], cols[best], r, a_c, a_r)
             isolated = math.isinf(p.max_outer_fraction) or (
                 outer <= p.max_outer_fraction * total
+                and 2.0 * a_r + 2.0 <= min(cr, gray.shape[0] - 1 - cr)
+                and 2.0 * a_c + 2.0 <= min(cc, gray.shape[1] - 1 - cc)
             )  # the isolation ellipse must be in view: off the frame nothing says it is dark
             if total >= min_area and isolated:
                 px, py = self.camera.index_to_offset(cr, cc)

@@ -267,17 +267,19 @@ def test_lid_found_not_the_patch():
 
 @pytest.mark.parametrize("aspect", ["paper", "square"])
 def test_frame_edges(aspect):
-    """A road marking running out of the frame, its end 10 px inside, is not a lid (its
-    continuation is out of view); a lid 35 px inside the edge is found."""
+    """A 30 cm road marking running out of the frame, its end 12-16 px inside, is not a lid
+    (its continuation is out of view); a lid 35 px inside the edge is found."""
     ren = Renderer(CameraParams(noise_std=2.0, aspect=aspect), np.random.default_rng(12))
     cam = ren.camera
     det = DiskDetector(camera=cam)
-    for side in (-1.0, 1.0):
-        d = cam.pixel_to_body(side * (680.0 - 10.0), 40.0)
+    for inside, angle in ((12.0, 30.0), (12.0, 45.0), (16.0, 0.0), (16.0, 45.0)):
+        d = cam.pixel_to_body(-(680.0 - inside), 40.0)
         end = ABOVE + 30.0 / d[2] * d  # on the ground
-        out = end + np.array([0.0, side * 10.0, 0.0]) + np.array([-3.0, 0.0, 0.0])
+        t = math.radians(angle)
+        out = end + 10.0 * np.array([-math.sin(t), -math.cos(t), 0.0])
         mark = BrightLine(tuple(end), tuple(out), 0.3)
         assert det.detect(ren.render(ABOVE, LEVEL, distractors=[mark])) is None
+    for side in (-1.0, 1.0):
         lid, axis, cable = hanging(cam, side * (680.0 - 35.0), -100.0)
         found = det.detect(ren.render(ABOVE, LEVEL, lid, axis, cable_points=cable))
         assert error(found, truth(cam, lid)) < 1.0

@@ -21,9 +21,10 @@ IDS = [
 
 
 @pytest.mark.filterwarnings("ignore::UserWarning")
+@pytest.mark.parametrize("mode", ["camera", "synthetic", "true"])
 @pytest.mark.parametrize("env_id", [*IDS, "SlungLoad-v0"])
-def test_check_env_passes_on_every_registered_id(env_id):
-    env = gym.make(env_id)
+def test_check_env_passes_on_every_registered_id(env_id, mode):
+    env = gym.make(env_id, observation_mode=mode, camera_scale=2)
     check_env(env.unwrapped, skip_render_check=True)
     if env_id != "SlungLoad-v0":
         steps = round(env.unwrapped.maneuver.duration / env.unwrapped.dt)
@@ -248,3 +249,25 @@ def test_synthetic_sensing_vi_ddp_holds_the_paper_figures():
     assert out["reference"]["late"] > 8.0
     assert 0.05 < out["vi-ddp"]["estimate"] < 1.0
     assert out["vi-ddp"]["frames"] == pytest.approx(90.0 / 0.133, rel=0.02)
+
+
+@pytest.mark.parametrize(
+    ("maneuver", "window"), [("waypoint", (25.0, 45.0)), ("circle", (25.0, 80.0))]
+)
+def test_vi_and_euler_ddp_track_better_than_the_reference_after_the_transient(maneuver, window):
+    # Navigation errors on, synthetic camera. Measured horizontal load error RMS after the
+    # transient, reference / VI-DDP / Euler-DDP: way-point 15.5 / 0.26 / 0.28 ft, circle
+    # 6.70 / 0.49 / 0.56 ft (the paper's Figs. 14-17 against 10-11).
+    env = SlungLoadEnv(maneuver, observation_mode="synthetic")
+    rms = {}
+    for name in ("reference", "vi-ddp", "euler-ddp"):
+        _, _, infos = run_controller(env, make_controller(name), seed=0)
+        t = np.array([i["truth"]["time"] for i in infos[1:]])
+        load = np.array([i["truth"]["load_position"] for i in infos[1:]])
+        error = np.linalg.norm((load - env.task.load_reference(t).position)[:, :2], axis=1) / FT
+        w = (t >= window[0]) & (t < window[1])
+        rms[name] = float(np.sqrt(np.mean(error[w] ** 2)))
+    assert rms["reference"] > 4.0
+    for name in ("vi-ddp", "euler-ddp"):
+        assert rms[name] < 1.0
+        assert rms[name] < 0.2 * rms["reference"]
