@@ -129,7 +129,9 @@ def test_slung_acceleration_jacobians(point):
         (a_u, lambda w: SLUNG.acceleration(q, v, w), u),
     ):
         J_fd = central_jacobian(f, x)
-        assert np.max(np.abs(J - J_fd)) <= 1e-6 * max(np.max(np.abs(J_fd)), 1e-9)
+        step = 1e-6 * max(1.0, np.max(np.abs(x)))
+        floor = 100 * EPS * max(1.0, np.max(np.abs(f(x)))) / step  # the differencing's round-off
+        assert np.max(np.abs(J - J_fd)) <= 1e-6 * np.max(np.abs(J_fd)) + floor
 
 
 def test_compiled_trajectory_linearization_matches_per_knot_calls():
