@@ -6,6 +6,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import slung_env  # noqa: F401  (registers the ids)
 from slung_env.controllers import make_controller
@@ -271,3 +273,42 @@ def test_vi_and_euler_ddp_track_better_than_the_reference_after_the_transient(ma
     for name in ("vi-ddp", "euler-ddp"):
         assert rms[name] < 1.0
         assert rms[name] < 0.2 * rms["reference"]
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    maneuver=st.sampled_from(["hover", "waypoint", "circle", "waypoint_smooth"]),
+    mode=st.sampled_from(["synthetic", "true", "camera"]),
+    wind=st.floats(0.0, 8.0),
+    turbulence=st.sampled_from(["none", "light", "moderate"]),
+    navigation_errors=st.booleans(),
+    spread=st.floats(0.1, 20.0),
+)
+def test_every_observation_lies_in_its_space(
+    seed, maneuver, mode, wind, turbulence, navigation_errors, spread
+):
+    env = SlungLoadEnv(
+        maneuver,
+        observation_mode=mode,
+        wind_speed=wind,
+        turbulence=turbulence,
+        navigation_errors=navigation_errors,
+        camera_scale=4,
+    )
+    obs, _ = env.reset(seed=seed)
+    assert env.observation_space.contains(obs)
+    rng = np.random.default_rng(seed)
+    for _ in range(25):
+        action = np.concatenate(
+            [
+                obs["vehicle_position"] + rng.normal(0, spread, 3),
+                rng.normal(0, spread / 4, 3),
+                rng.normal(0, spread / 8, 3),
+            ]
+        )
+        obs, reward, terminated, truncated, _ = env.step(action)
+        assert env.observation_space.contains(obs)
+        assert np.isfinite(reward)
+        if terminated or truncated:
+            break
