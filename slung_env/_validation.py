@@ -20,3 +20,22 @@ def vector3(name: str, value: Any, *, read_only: bool = True) -> np.ndarray:
     if read_only:
         arr.setflags(write=False)
     return arr
+
+
+def require_fields(
+    obj: Any, *, positive: tuple[str, ...] = (), nonnegative: tuple[str, ...] = ()
+) -> None:
+    """Raise ValueError naming the first field of `obj` that is not finite and > 0 (positive)
+    or >= 0 (nonnegative)."""
+    for names, ok, rule in (
+        (positive, lambda v: v > 0, "> 0"),
+        (nonnegative, lambda v: v >= 0, ">= 0"),
+    ):
+        for name in names:
+            value = getattr(obj, name)
+            try:
+                good = bool(np.isfinite(value) and ok(value))
+            except TypeError:
+                good = False
+            if not good:
+                raise ValueError(f"{name}: must be a finite number {rule}, got {value!r}")

@@ -30,6 +30,7 @@ from typing import Literal
 
 import numpy as np
 
+from slung_env._validation import require_fields
 from slung_env.frames import quaternion_to_matrix
 from slung_env.sensing.camera import CameraParams
 from slung_env.sensing.detector import DetectorParams
@@ -59,14 +60,7 @@ class SensingParams:
     def __post_init__(self) -> None:
         if self.mode not in SENSING_MODES:
             raise ValueError(f"mode: must be one of {SENSING_MODES}, got {self.mode!r}")
-        for name in ("frame_period",):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
-        for name in ("latency", "pixel_noise"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
+        require_fields(self, positive=("frame_period",), nonnegative=("latency", "pixel_noise"))
         if not 0.0 <= self.dropout < 1.0:
             raise ValueError(f"dropout: must lie in [0, 1), got {self.dropout!r}")
 

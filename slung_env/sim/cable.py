@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from slung_env._validation import require_fields
 from slung_env.units import FT
 
 AIR_DENSITY = 1.225  # [kg/m^3] ISA sea level
@@ -38,14 +39,11 @@ class CableParams:
     drag_coefficient: float = 1.2  # C_D cross-flow; F: long cylinder at Re ~ 1e3-1e5
 
     def __post_init__(self) -> None:
-        for name in ("length", "linear_density", "axial_stiffness", "diameter"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
-        for name in ("damping_ratio", "drag_coefficient"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
+        require_fields(
+            self,
+            positive=("length", "linear_density", "axial_stiffness", "diameter"),
+            nonnegative=("damping_ratio", "drag_coefficient"),
+        )
         if not (isinstance(self.segments, int | np.integer) and 1 <= self.segments <= 200):
             raise ValueError(f"segments: must be an integer in [1, 200], got {self.segments!r}")
 

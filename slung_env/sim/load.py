@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from slung_env._validation import require_fields
 from slung_env.sim.rigid_body import quat_to_matrix, rotate_quaternion
 from slung_env.units import LB
 
@@ -43,20 +44,17 @@ class LoadParams:
     vortex_shedding: bool = False  # the unsteady side force of Sec. 4 (ref. 56), off by default
 
     def __post_init__(self) -> None:
-        for name in ("mass", "diameter", "height"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
-        for name in (
-            "attachment_height",
-            "cross_drag_coefficient",
-            "axial_drag_coefficient",
-            "strouhal",
-            "shedding_lift_coefficient",
-        ):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
+        require_fields(
+            self,
+            positive=("mass", "diameter", "height"),
+            nonnegative=(
+                "attachment_height",
+                "cross_drag_coefficient",
+                "axial_drag_coefficient",
+                "strouhal",
+                "shedding_lift_coefficient",
+            ),
+        )
 
     @property
     def inertia(self) -> np.ndarray:
