@@ -184,6 +184,36 @@ def _rk4(x, a, dt, length, g, exact, substeps):  # pragma: no cover - numba
     return out
 
 
+@njit(cache=True)
+def _predict_ticks(
+    x, chol, accelerations, dt, Q, Wm, Wc, scale, length, g, exact, substeps, xs, Ps
+):  # pragma: no cover - numba
+    """The UKF predict of `UnscentedKalmanFilter.predict` with the swing model, for every
+    row of accelerations (k, 3), compiled. Writes xs (k, 4) and Ps (k, 4, 4); returns False
+    if a covariance stops being finite (the caller then falls back to the checked path)."""
+    n = x.shape[0]
+    sigmas = np.empty((2 * n + 1, n))
+    for k in range(accelerations.shape[0]):
+        for j in range(n):
+            sigmas[0, j] = x[j]
+        for i in range(n):
+            for j in range(n):
+                offset = scale * chol[j, i]  # the scaled columns of the factor
+                sigmas[1 + i, j] = x[j] + offset
+                sigmas[1 + n + i, j] = x[j] - offset
+        propagated = _rk4(sigmas, accelerations[k], dt, length, g, exact, substeps)
+        x = Wm @ propagated
+        d = propagated - x
+        P = (d.T * Wc) @ d + Q
+        P = 0.5 * (P + P.T)
+        if not np.all(np.isfinite(P)):
+            return False
+        chol = np.linalg.cholesky(P)
+        xs[k] = x
+        Ps[k] = P
+    return True
+
+
 def swing_dynamics(
     x: Any,
     hook_acceleration: Any,
@@ -456,6 +486,51 @@ class LoadEstimator:
             self.filter.Q = self.params.process_covariance(dt)
             self._Q_dt = dt
         self.filter.predict(dt, hook_acceleration=a)
+
+    def predict_ticks(self, accelerations: Any, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """`predict` for each row of accelerations (k, 3) [m/s^2] over dt [s] each, compiled.
+
+        Returns the state (k, 4) and covariance (k, 4, 4) after every tick; the filter ends
+        at the last. Identical to k calls of `predict` (tested); falls back to them if the
+        compiled path meets a non-finite covariance, so the same errors are raised.
+        """
+        a = np.ascontiguousarray(accelerations, dtype=np.float64)
+        if a.ndim != 2 or a.shape[1] != 3 or not np.all(np.isfinite(a)):
+            raise ValueError(f"accelerations: expected a finite (k, 3) array, got {a.shape}")
+        dt = _positive("dt", dt)
+        if dt != self._Q_dt:
+            self.filter.Q = self.params.process_covariance(dt)
+            self._Q_dt = dt
+        f, p = self.filter, self.params
+        xs = np.empty((a.shape[0], STATE_SIZE))
+        Ps = np.empty((a.shape[0], STATE_SIZE, STATE_SIZE))
+        ok = False
+        try:
+            ok = _predict_ticks(
+                f.x,
+                np.linalg.cholesky(f.P),
+                a,
+                dt,
+                f.Q,
+                f.points.Wm,
+                f.points.Wc,
+                f.points._scale,
+                p.length,
+                p.gravity,
+                self._exact,
+                p.substeps,
+                xs,
+                Ps,
+            )
+        except np.linalg.LinAlgError:
+            ok = False
+        if not ok:
+            for k, row in enumerate(a):
+                self.predict(row, dt)
+                xs[k], Ps[k] = self.filter.x, self.filter.P
+            return xs, Ps
+        self.filter.reset(xs[-1], Ps[-1])
+        return xs, Ps
 
     def update(
         self,

@@ -137,21 +137,21 @@ class LoadSensing:
         p = self.params
         self._period = ticks.period
         accelerations = ticks.hook_acceleration()
-        n = ticks.times.size
-        zero = np.zeros(3)
-        for i in range(n):
-            last = i == n - 1
-            nav = self.navigation.measure(
-                truth.vehicle_position if last else zero,
-                truth.vehicle_velocity if last else zero,
-                accelerations[i],
-                ticks.vehicle_attitude[i],
-                ticks.period,
-            )
-            if p.mode != "true":
-                self.estimator.predict(nav.acceleration, ticks.period)
-                f = self.estimator.filter
-                self._snapshots.append((ticks.times[i], f.x.copy(), f.P.copy(), nav.acceleration))
+        # The navigation errors are sampled once per step (their correlation times are 2 s
+        # and more, Gauss-Markov, exactly discretized over the step); their effect on the
+        # hook acceleration at the step's end is held over its ticks.
+        nav = self.navigation.measure(
+            truth.vehicle_position,
+            truth.vehicle_velocity,
+            accelerations[-1],
+            ticks.vehicle_attitude[-1],
+            ticks.period * ticks.times.size,
+        )
+        if p.mode != "true":
+            measured = accelerations + (nav.acceleration - accelerations[-1])
+            xs, Ps = self.estimator.predict_ticks(measured, ticks.period)
+            for i, t in enumerate(ticks.times):
+                self._snapshots.append((t, xs[i], Ps[i], measured[i]))
         self._nav = nav
         horizon = truth.time - 2.0 * (p.latency + p.frame_period)
         while self._snapshots and self._snapshots[0][0] < horizon:
@@ -232,9 +232,11 @@ class LoadSensing:
         t_c, _, _, a_c = snapshots[index]
         self._snapshots = deque(snapshots[:index])
         self._snapshots.append((t_c, f.x.copy(), f.P.copy(), a_c))  # now includes the update
-        for t, _, _, a in replay:
-            self.estimator.predict(a, self._period)
-            self._snapshots.append((t, f.x.copy(), f.P.copy(), a))
+        if replay:
+            accelerations = np.array([a for _, _, _, a in replay])
+            xs, Ps = self.estimator.predict_ticks(accelerations, self._period)
+            for i, (t, _, _, a) in enumerate(replay):
+                self._snapshots.append((t, xs[i], Ps[i], a))
 
     def _state(self, truth) -> SensedState:
         nav = self._nav

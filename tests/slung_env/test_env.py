@@ -227,9 +227,9 @@ def test_charged_latency_delays_the_command():
 def test_synthetic_sensing_vi_ddp_holds_the_paper_figures():
     # Navigation errors on, the load UKF fed by the camera's geometric output (1 px noise, 2%
     # drop-outs, a frame per 0.133 s with that latency). Scored on the TRUTH (info). Measured:
-    # VI-DDP steady error before the big kick (40-50 s) 0.64 ft (paper, Sec. 7.2: < 2.5 ft),
-    # 0.81 ft left 25-35 s after the 10 ft/s kick; reference follower 12.6 ft; load estimate
-    # error RMS 0.35 ft (the navigation's attitude error, Fig. 13); 677 frames in 90 s.
+    # VI-DDP steady error before the big kick (40-50 s) 0.43 ft (paper, Sec. 7.2: < 2.5 ft),
+    # 0.25 ft left 25-35 s after the 10 ft/s kick; reference follower 12.6 ft; load estimate
+    # error RMS 0.44 ft (the navigation's attitude error, Fig. 13); 677 frames in 90 s.
     env = SlungLoadEnv("hover", observation_mode="synthetic")
     out = {}
     for name in ("reference", "vi-ddp"):
@@ -258,8 +258,8 @@ def test_synthetic_sensing_vi_ddp_holds_the_paper_figures():
 )
 def test_vi_and_euler_ddp_track_better_than_the_reference_after_the_transient(maneuver, window):
     # Navigation errors on, synthetic camera. Measured horizontal load error RMS after the
-    # transient, reference / VI-DDP / Euler-DDP: way-point 15.5 / 0.26 / 0.28 ft, circle
-    # 6.70 / 0.49 / 0.56 ft (the paper's Figs. 14-17 against 10-11).
+    # transient, reference / VI-DDP / Euler-DDP: way-point 15.5 / 0.36 / 0.40 ft, circle
+    # 6.70 / 0.48 / 0.56 ft (the paper's Figs. 14-17 against 10-11).
     env = SlungLoadEnv(maneuver, observation_mode="synthetic")
     rms = {}
     for name in ("reference", "vi-ddp", "euler-ddp"):

@@ -426,3 +426,24 @@ def test_bad_inputs_raise():
         LoadEstimator(x0=np.zeros(2))
     with pytest.raises(ValueError, match="model: must be one of"):
         swing_dynamics(np.zeros(4), np.zeros(3), L, G, model="small-angle")
+
+
+def test_compiled_multi_tick_predict_equals_repeated_predicts():
+    from slung_env.sensing.load_estimator import LoadEstimator
+
+    rng = np.random.default_rng(4)
+    accelerations = rng.normal(0.0, 1.5, (25, 3))
+    slow, fast = LoadEstimator(), LoadEstimator()
+    x0 = np.array([0.2, -0.1, 0.3, 0.05])
+    slow.reset(x0)
+    fast.reset(x0)
+    states = []
+    for a in accelerations:
+        slow.predict(a, 0.01)
+        states.append(slow.state.copy())
+    xs, Ps = fast.predict_ticks(accelerations, 0.01)
+    np.testing.assert_allclose(xs, np.array(states), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(Ps[-1], slow.covariance, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.state, slow.state, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="accelerations"):
+        fast.predict_ticks(np.zeros((3, 2)), 0.01)
