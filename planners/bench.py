@@ -204,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "which",
         nargs="?",
-        choices=("integrators", "guidance", "world", "detector", "all"),
+        choices=("integrators", "guidance", "world", "detector", "env", "all"),
         default="all",
         help="which benchmark (default: all)",
     )
@@ -225,6 +225,10 @@ def main(argv: list[str] | None = None) -> int:
 
         rows = detector_benchmark(frames=60, rng=np.random.default_rng(0), repeats=7)
         print(format_detector_table(rows))
+    if args.which in ("env", "all"):
+        from slung_env.env_bench import env_benchmark, format_env_table
+
+        print(format_env_table(env_benchmark(repeats=min(args.repeats, 5))))
     return 0
 
 
