@@ -151,7 +151,7 @@ class SlungLoadEnv(gym.Env):
 
     def __init__(
         self,
-        maneuver: str = "hover",
+        maneuver: str | tuple[str, ...] = "hover",
         *,
         kicks: tuple[Kick, ...] | None = None,
         wind_speed: float = 0.0,
@@ -167,8 +167,10 @@ class SlungLoadEnv(gym.Env):
         charge_latency: bool = False,
         render_mode: str | None = None,
     ) -> None:
-        if maneuver not in MANEUVER_NAMES:
-            raise ValueError(f"maneuver: unknown {maneuver!r}; known: {', '.join(MANEUVER_NAMES)}")
+        names = (maneuver,) if isinstance(maneuver, str) else tuple(maneuver)
+        for name in names or ("",):
+            if name not in MANEUVER_NAMES:
+                raise ValueError(f"maneuver: unknown {name!r}; known: {', '.join(MANEUVER_NAMES)}")
         if observation_mode not in OBSERVATION_MODES:
             raise ValueError(
                 f"observation_mode: must be one of {OBSERVATION_MODES}, got {observation_mode!r}"
@@ -179,7 +181,9 @@ class SlungLoadEnv(gym.Env):
                 f"got {render_mode!r}"
             )
         overrides = {} if kicks is None else {"kicks": tuple(kicks)}
-        self.maneuver = make_maneuver(maneuver, **overrides)
+        # several maneuvers: one is drawn at every reset (a training mix)
+        self.maneuvers = tuple(make_maneuver(name, **overrides) for name in names)
+        self.maneuver = self.maneuvers[0]
         base = world or WorldParams()
         wind = WindParams(speed=wind_speed, direction=wind_direction, turbulence=turbulence)
         self.world_params = dataclasses.replace(base, wind=wind)
@@ -208,16 +212,20 @@ class SlungLoadEnv(gym.Env):
         self.observation_mode = observation_mode
         self.render_mode = render_mode
         p = self.world_params
-        self.task = Task.from_maneuver(
-            self.maneuver,
-            vehicle_mass=p.vehicle.mass,
-            load_mass=p.load.mass,
-            # the guidance model's load point is the bucket's centre of mass
-            cable_length=p.cable.length + p.load.attachment_height,
-            gravity=p.gravity,
-            guidance_period=self.guidance_period,
-            attachment_offset=p.vehicle.hook_offset,
+        self.tasks = tuple(
+            Task.from_maneuver(
+                m,
+                vehicle_mass=p.vehicle.mass,
+                load_mass=p.load.mass,
+                # the guidance model's load point is the bucket's centre of mass
+                cable_length=p.cable.length + p.load.attachment_height,
+                gravity=p.gravity,
+                guidance_period=self.guidance_period,
+                attachment_offset=p.vehicle.hook_offset,
+            )
+            for m in self.maneuvers
         )
+        self.task = self.tasks[0]
         self.weights = TrackingWeights.paper()
         self._trim = np.array([0.0, 0.0, -(p.vehicle.mass + p.load.mass) * p.gravity])
         fc = p.controller
@@ -258,6 +266,9 @@ class SlungLoadEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
+        if len(self.maneuvers) > 1:
+            choice = int(self.np_random.integers(len(self.maneuvers)))
+            self.maneuver, self.task = self.maneuvers[choice], self.tasks[choice]
         world_seed = int(self.np_random.integers(0, 2**31 - 1))
         params, drawn = self.world_params, {}
         if self.randomization is not None:

@@ -7,8 +7,13 @@ sees no position or velocity error and follows the requested acceleration) and a
 maneuver's feedforward acceleration now. scale [m/s^2] defaults to 2 m/s^2 (E: about half the
 25-degree tilt limit's 4.6 m/s^2, so the agent cannot saturate the flight controller).
 
-`learner_env(env)`: AccelerationAction + FlattenObservation + float32, what stable-baselines3
-accepts; combine with its VecNormalize for observation/reward normalization.
+`RelativeObservation`: positions relative to the load reference now (the vehicle, the load
+and the look-ahead reference points), so the task looks the same wherever it is flown; the
+time becomes the fraction of the episode elapsed.
+
+`learner_env(env)`: AccelerationAction + RelativeObservation + FlattenObservation + float32,
+what stable-baselines3 accepts; combine with its VecNormalize for observation/reward
+normalization.
 """
 
 from __future__ import annotations
@@ -62,6 +67,42 @@ class AccelerationAction(gym.ActionWrapper):
         )
 
 
+class RelativeObservation(gym.ObservationWrapper):
+    """Positions relative to the current load reference; time as the episode's fraction."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        spaces_ = dict(env.observation_space.spaces)
+        spaces_["time"] = spaces.Box(0.0, np.inf, (1,), np.float64)
+        self.observation_space = spaces.Dict(spaces_)
+
+    def observation(self, obs):
+        return relative_observation(obs, self.env.unwrapped.task)
+
+
+def acceleration_command(obs, task, action, scale: float = ACCELERATION_SCALE) -> np.ndarray:
+    """The (9,) command of a normalized acceleration request `action` (3,) in [-1, 1]."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"action: expected 3 finite numbers in [-1, 1], got {action!r}")
+    a_ref = task.vehicle_reference(float(obs["time"][0])).acceleration
+    return make_action(
+        obs[VEHICLE_POSITION], obs[VEHICLE_VELOCITY], a_ref + scale * np.clip(a, -1.0, 1.0)
+    )
+
+
+def relative_observation(obs, task) -> dict:
+    """The observation dict with positions relative to the load reference now."""
+    out = dict(obs)
+    origin = obs["reference_position"][0]
+    for key in ("vehicle_position", "load_position"):
+        out[key] = obs[key] - origin
+    out["reference_position"] = obs["reference_position"] - origin
+    out["time"] = obs["time"] / task.episode_length
+    return out
+
+
 def learner_env(env: gym.Env, scale: float = ACCELERATION_SCALE) -> gym.Env:
-    """The env as a learner sees it: 3-D normalized action, flat float32 observation."""
-    return DtypeObservation(FlattenObservation(AccelerationAction(env, scale)), np.float32)
+    """The env as a learner sees it: 3-D normalized action, relative flat float32 obs."""
+    relative = RelativeObservation(AccelerationAction(env, scale))
+    return DtypeObservation(FlattenObservation(relative), np.float32)
