@@ -1,17 +1,17 @@
 """Wrappers for learners: a normalized low-dimensional action and a flat float32 observation.
 
-`AccelerationAction`: the agent's action a in [-1, 1]^3 is an acceleration request. The
-wrapper turns it into the environment's 9-number command [p, v, a_ref + scale a], where p and
-v are the current navigation position and velocity of the vehicle (so the flight controller
-sees no position or velocity error and follows the requested acceleration) and a_ref is the
-maneuver's feedforward acceleration now. scale [m/s^2] defaults to 2 m/s^2 (E: about half the
-25-degree tilt limit's 4.6 m/s^2, so the agent cannot saturate the flight controller).
+`ReferenceOffsetAction`: the agent's action a in [-1, 1]^3 shifts the vehicle's reference
+position by `scale` a: the command is [p_ref + scale a, v_ref, a_ref] of the maneuver's
+vehicle reference now. With a = 0 the agent is the reference follower (Sec. 7.1) and the
+flight controller's position loop keeps it stable; the agent learns the corrections that damp
+the swing. scale [m] defaults to 5 m (E: a third of the line's length, enough to lead a swing
+of several metres without asking the flight controller for more than its limits).
 
 `RelativeObservation`: positions relative to the load reference now (the vehicle, the load
 and the look-ahead reference points), so the task looks the same wherever it is flown; the
 time becomes the fraction of the episode elapsed.
 
-`learner_env(env)`: AccelerationAction + RelativeObservation + FlattenObservation + float32,
+`learner_env(env)`: ReferenceOffsetAction + RelativeObservation + FlattenObservation + float32,
 what stable-baselines3 accepts; combine with its VecNormalize for observation/reward
 normalization.
 """
@@ -25,18 +25,18 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.wrappers import DtypeObservation, FlattenObservation
 
-from slung_env.observation import VEHICLE_POSITION, VEHICLE_VELOCITY, make_action
+from slung_env.observation import make_action
 
-ACCELERATION_SCALE = 2.0  # [m/s^2]
+OFFSET_SCALE = 5.0  # [m]
 
 
-class AccelerationAction(gym.ActionWrapper):
+class ReferenceOffsetAction(gym.ActionWrapper):
     """Action Box(-1, 1, (3,), float32) -> the (9,) trajectory command; see the module doc."""
 
-    def __init__(self, env: gym.Env, scale: float = ACCELERATION_SCALE) -> None:
+    def __init__(self, env: gym.Env, scale: float = OFFSET_SCALE) -> None:
         super().__init__(env)
         if not (np.isfinite(scale) and scale > 0):
-            raise ValueError(f"scale: must be a finite number > 0 [m/s^2], got {scale!r}")
+            raise ValueError(f"scale: must be a finite number > 0 [m], got {scale!r}")
         self.scale = float(scale)
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         self._obs: dict[str, np.ndarray] | None = None
@@ -52,19 +52,9 @@ class AccelerationAction(gym.ActionWrapper):
         return obs, reward, terminated, truncated, info
 
     def action(self, action) -> np.ndarray:
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (3,) or not np.all(np.isfinite(a)):
-            raise ValueError(f"action: expected 3 finite numbers in [-1, 1], got {action!r}")
         if self._obs is None:
             raise RuntimeError("step: call reset() first")
-        env = self.env.unwrapped
-        t = float(self._obs["time"][0])
-        a_ref = env.task.vehicle_reference(t).acceleration
-        return make_action(
-            self._obs[VEHICLE_POSITION],
-            self._obs[VEHICLE_VELOCITY],
-            a_ref + self.scale * np.clip(a, -1.0, 1.0),
-        )
+        return offset_command(self._obs, self.env.unwrapped.task, action, self.scale)
 
 
 class RelativeObservation(gym.ObservationWrapper):
@@ -80,15 +70,13 @@ class RelativeObservation(gym.ObservationWrapper):
         return relative_observation(obs, self.env.unwrapped.task)
 
 
-def acceleration_command(obs, task, action, scale: float = ACCELERATION_SCALE) -> np.ndarray:
-    """The (9,) command of a normalized acceleration request `action` (3,) in [-1, 1]."""
+def offset_command(obs, task, action, scale: float = OFFSET_SCALE) -> np.ndarray:
+    """The (9,) command for a normalized offset `action` (3,) in [-1, 1] at the obs's time."""
     a = np.asarray(action, dtype=np.float64)
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise ValueError(f"action: expected 3 finite numbers in [-1, 1], got {action!r}")
-    a_ref = task.vehicle_reference(float(obs["time"][0])).acceleration
-    return make_action(
-        obs[VEHICLE_POSITION], obs[VEHICLE_VELOCITY], a_ref + scale * np.clip(a, -1.0, 1.0)
-    )
+    ref = task.vehicle_reference(float(obs["time"][0]))
+    return make_action(ref.position + scale * np.clip(a, -1.0, 1.0), ref.velocity, ref.acceleration)
 
 
 def relative_observation(obs, task) -> dict:
@@ -102,7 +90,7 @@ def relative_observation(obs, task) -> dict:
     return out
 
 
-def learner_env(env: gym.Env, scale: float = ACCELERATION_SCALE) -> gym.Env:
+def learner_env(env: gym.Env, scale: float = OFFSET_SCALE) -> gym.Env:
     """The env as a learner sees it: 3-D normalized action, relative flat float32 obs."""
-    relative = RelativeObservation(AccelerationAction(env, scale))
+    relative = RelativeObservation(ReferenceOffsetAction(env, scale))
     return DtypeObservation(FlattenObservation(relative), np.float32)

@@ -121,17 +121,18 @@ def test_learner_wrapper_is_accepted_by_stable_baselines3_and_drives_the_command
 
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    from slung_env.wrappers import AccelerationAction, learner_env
+    from slung_env.wrappers import ReferenceOffsetAction, learner_env
 
     env = learner_env(gym.make("SlungLoadHover-v0"))
     sb3_check_env(env, warn=False)
     obs, _ = env.reset(seed=0)
     assert obs.dtype == np.float32 and env.observation_space.contains(obs)
-    inner = AccelerationAction(SlungLoadEnv("hover"))
-    o, _ = inner.reset(seed=0)
+    inner = ReferenceOffsetAction(SlungLoadEnv("hover"))
+    inner.reset(seed=0)
     command = inner.action(np.array([0.5, 0.0, -1.0]))
-    np.testing.assert_array_equal(command[:3], o["vehicle_position"])
-    np.testing.assert_allclose(command[6:], [1.0, 0.0, -2.0])
+    ref = inner.unwrapped.task.vehicle_reference(0.0)
+    np.testing.assert_allclose(command[:3], ref.position + np.array([2.5, 0.0, -5.0]))
+    np.testing.assert_array_equal(command[3:], np.concatenate([ref.velocity, ref.acceleration]))
     with pytest.raises(ValueError, match="action: expected 3 finite"):
         inner.step(np.array([np.nan, 0.0, 0.0]))
     # subprocess vector envs send their env factories through cloudpickle; the raw env (with
@@ -151,10 +152,10 @@ def test_learner_wrapper_is_accepted_by_stable_baselines3_and_drives_the_command
 
 @pytest.mark.parametrize("mode", ["sync", "async"])
 def test_make_vec_matches_single_envs(mode):
-    from slung_env.wrappers import AccelerationAction
+    from slung_env.wrappers import ReferenceOffsetAction
 
     envs = gym.make_vec(
-        "SlungLoadCircle-v0", num_envs=2, vectorization_mode=mode, wrappers=[AccelerationAction]
+        "SlungLoadCircle-v0", num_envs=2, vectorization_mode=mode, wrappers=[ReferenceOffsetAction]
     )
     obs, _ = envs.reset(seed=[5, 6])
     actions = np.array([[0.2, -0.1, 0.0], [0.0, 0.3, 0.1]], dtype=np.float32)
@@ -162,7 +163,7 @@ def test_make_vec_matches_single_envs(mode):
         obs, rewards, *_ = envs.step(actions)
     envs.close()
     for i, seed in enumerate((5, 6)):
-        single = AccelerationAction(gym.make("SlungLoadCircle-v0"))
+        single = ReferenceOffsetAction(gym.make("SlungLoadCircle-v0"))
         single.reset(seed=seed)
         for _ in range(5):
             o, r, *_ = single.step(actions[i])
