@@ -1,0 +1,103 @@
+"""PPOController: a trained policy driven through the Controller contract (entry point `ppo`).
+
+The policy sees what it saw in training (`slung_env.wrappers.learner_env`): the observation
+with positions relative to the load reference, flattened, normalized with the run's
+VecNormalize statistics; its action, a normalized offset of the vehicle reference, becomes the
+9-number command through the same function the training wrapper uses (`offset_command`).
+
+By default it loads the policy shipped in `agents/policies/ppo/` (model.zip,
+vecnormalize.pkl, config.json); `PPOController(policy_dir)` loads another run directory.
+"""
+
+from __future__ import annotations
+
+import pickle
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from slung_env.controllers import ControllerBase
+from slung_env.env import SlungLoadEnv
+from slung_env.maneuvers import Task
+from slung_env.wrappers import (
+    ReferenceOffsetAction,
+    RelativeObservation,
+    offset_command,
+    relative_observation,
+)
+
+SHIPPED_POLICY = Path(__file__).parent / "policies" / "ppo"
+
+
+def learner_spaces() -> tuple[spaces.Dict, spaces.Box]:
+    """The learner's observation Dict (before flattening) and action Box."""
+    env = RelativeObservation(ReferenceOffsetAction(SlungLoadEnv("hover", observation_mode="true")))
+    return env.observation_space, env.action_space
+
+
+class PPOController(ControllerBase):
+    """Acts with a trained stable-baselines3 policy; see the module docstring.
+
+    Parameters
+    ----------
+    policy_dir : path or None
+        A `slung-train` run directory (default: the shipped policy).
+    deterministic : bool
+        Use the policy's mean action (default) rather than sampling.
+    """
+
+    name = "ppo"
+
+    def __init__(self, policy_dir: str | Path | None = None, deterministic: bool = True) -> None:
+        super().__init__()
+        from stable_baselines3 import PPO, SAC
+
+        self.policy_dir = Path(policy_dir) if policy_dir is not None else SHIPPED_POLICY
+        model_path = self.policy_dir / "model.zip"
+        if not model_path.is_file():
+            raise FileNotFoundError(
+                f"policy: {model_path} does not exist (train one with "
+                "slung-train or pass a run directory)"
+            )
+        try:
+            with zipfile.ZipFile(model_path) as archive:
+                algorithm = SAC if b"SAC" in archive.read("data")[:4000] else PPO
+            self.model = algorithm.load(str(model_path), device="cpu")
+        except Exception as err:
+            raise ValueError(f"policy: {model_path} is not a readable policy ({err})") from err
+        self._dict_space, action_space = learner_spaces()
+        expected = spaces.flatdim(self._dict_space)
+        got = self.model.observation_space.shape
+        if got != (expected,):
+            raise ValueError(
+                f"policy: {model_path} was trained for observations of shape {got}, "
+                f"this environment gives ({expected},)"
+            )
+        if self.model.action_space.shape != action_space.shape:
+            raise ValueError(
+                f"policy: {model_path} acts in shape "
+                f"{self.model.action_space.shape}, expected {action_space.shape}"
+            )
+        self.normalizer = None
+        stats = self.policy_dir / "vecnormalize.pkl"
+        if stats.is_file():
+            try:
+                with open(stats, "rb") as f:
+                    self.normalizer = pickle.load(f)
+            except Exception as err:
+                raise ValueError(f"policy: {stats} is not readable ({err})") from err
+        self.deterministic = bool(deterministic)
+
+    def _reset_impl(self, task: Task, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
+        pass
+
+    def _act_impl(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
+        flat = spaces.flatten(self._dict_space, relative_observation(obs, self.task))
+        x = flat.astype(np.float32)[None, :]
+        if self.normalizer is not None:
+            x = self.normalizer.normalize_obs(x)
+        action, _ = self.model.predict(x, deterministic=self.deterministic)
+        return offset_command(obs, self.task, np.asarray(action[0], dtype=np.float64))
