@@ -57,6 +57,9 @@ class TrainConfig:
     gamma: float = 0.99  # 10 s horizon at 0.1 s steps, about a swing period
     gae_lambda: float = 0.95
     net_arch: tuple[int, ...] = (128, 128)
+    # initial log std of the Gaussian policy: std 0.37 of the [-1, 1] action (about 1.8 m of
+    # commanded offset); the default std 1 made the first 80k steps get worse (README)
+    log_std_init: float = -1.0
 
     def __post_init__(self) -> None:
         if self.algorithm not in ("ppo", "sac"):
@@ -114,7 +117,8 @@ def _algorithm(config: TrainConfig, env, run: Path):
         "seed": config.seed,
         "verbose": 0,
         "tensorboard_log": str(run / "tb") if config.tensorboard else None,
-        "policy_kwargs": {"net_arch": list(config.net_arch)},
+        "policy_kwargs": {"net_arch": list(config.net_arch)}
+        | ({"log_std_init": config.log_std_init} if config.algorithm == "ppo" else {}),
         "device": "cpu",
     }
     if config.algorithm == "ppo":
