@@ -50,7 +50,7 @@ class TrainConfig:
     eval_every: int = 20_000  # [steps]
     eval_episodes: int = 3
     checkpoint_every: int = 20_000  # [steps]
-    tensorboard: bool = False
+    tensorboard: bool = False  # needs `pip install tensorboard`
     learning_rate: float = 3e-4
     n_steps: int = 1024  # per env per PPO update
     batch_size: int = 256

@@ -96,3 +96,35 @@ def test_the_shipped_policy_is_registered_deterministic_and_beats_the_reference(
     _, again, _ = run_controller(env, make_controller("ppo"), seed=3)
     assert sum(again) == returns["ppo"]
     assert returns["ppo"] > returns["reference"]
+
+
+def test_sac_smoke_run(tmp_path):
+    # The CLI also trains SAC (stable-baselines3 makes it cheap); PPO is what ships.
+    assert (
+        train_main(
+            [
+                "--out",
+                str(tmp_path),
+                "--algorithm",
+                "sac",
+                "--timesteps",
+                "300",
+                "--num-envs",
+                "1",
+                "--eval-every",
+                "300",
+                "--eval-episodes",
+                "1",
+                "--checkpoint-every",
+                "300",
+                "--maneuvers",
+                "hover",
+            ]
+        )
+        == 0
+    )
+    controller = PPOController(tmp_path)
+    env = SlungLoadEnv("hover", observation_mode="true")
+    obs, info = env.reset(seed=0)
+    controller.reset(info["task"], obs, info)
+    assert np.all(np.isfinite(controller.act(obs, info)))
