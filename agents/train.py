@@ -85,7 +85,7 @@ RANDOMIZATION = DomainRandomization(
 )  # E: a broad, plausible spread
 
 
-def make_env(config: TrainConfig, rank: int = 0, evaluation: bool = False):
+def make_env(config: TrainConfig, evaluation: bool = False):
     """A factory of the learner env (picklable for subprocess vector envs)."""
 
     def factory():
@@ -102,7 +102,7 @@ def make_env(config: TrainConfig, rank: int = 0, evaluation: bool = False):
 def _vec_env(config: TrainConfig, evaluation: bool = False):
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
-    factories = [make_env(config, i, evaluation) for i in range(config.num_envs)]
+    factories = [make_env(config, evaluation) for _ in range(config.num_envs)]
     if evaluation or config.num_envs == 1:
         return DummyVecEnv(factories[:1])
     return SubprocVecEnv(factories)

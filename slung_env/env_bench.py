@@ -8,6 +8,7 @@ a long episode (the pipeline's history is bounded, nothing grows with the episod
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 
@@ -28,8 +29,6 @@ def resident_megabytes() -> float:
     """The process's resident set size [MB] (Linux /proc)."""
     with open("/proc/self/statm") as f:
         pages = int(f.read().split()[1])
-    import os
-
     return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
 
 

@@ -34,7 +34,11 @@ from slung_env._validation import require_fields
 from slung_env.frames import quaternion_to_matrix
 from slung_env.sensing.camera import CameraParams
 from slung_env.sensing.detector import DetectorParams
-from slung_env.sensing.load_estimator import LoadEstimator, LoadEstimatorParams
+from slung_env.sensing.load_estimator import (
+    LoadEstimator,
+    LoadEstimatorParams,
+    predicted_unit_vector,
+)
 from slung_env.sensing.navigation import NavigationErrorParams, NavigationSolution
 
 SensingMode = Literal["camera", "synthetic", "true"]
@@ -135,6 +139,8 @@ class LoadSensing:
     def after_step(self, truth, ticks) -> SensedState:
         """Fold in one world step: `truth` at its end, `ticks` its per-period samples."""
         p = self.params
+        if p.mode == "true":  # the truth is the observation: nothing to sample or filter
+            return self._state(truth)
         self._period = ticks.period
         accelerations = ticks.hook_acceleration()
         # The navigation errors are sampled once per step (their correlation times are 2 s
@@ -147,16 +153,15 @@ class LoadSensing:
             ticks.vehicle_attitude[-1],
             ticks.period * ticks.times.size,
         )
-        if p.mode != "true":
-            measured = accelerations + (nav.acceleration - accelerations[-1])
-            xs, Ps = self.estimator.predict_ticks(measured, ticks.period)
-            for i, t in enumerate(ticks.times):
-                self._snapshots.append((t, xs[i], Ps[i], measured[i]))
+        measured = accelerations + (nav.acceleration - accelerations[-1])
+        xs, Ps = self.estimator.predict_ticks(measured, ticks.period)
+        for i, t in enumerate(ticks.times):
+            self._snapshots.append((t, xs[i], Ps[i], measured[i]))
         self._nav = nav
         horizon = truth.time - 2.0 * (p.latency + p.frame_period)
         while self._snapshots and self._snapshots[0][0] < horizon:
             self._snapshots.popleft()
-        if p.mode != "true" and truth.time >= self._next_capture - 1e-9:
+        if truth.time >= self._next_capture - 1e-9:
             self._capture(truth, nav)
             self._next_capture += p.frame_period
         ready = [m for m in self._pending if m[1] <= truth.time + 1e-9]
@@ -200,8 +205,6 @@ class LoadSensing:
         return v / np.linalg.norm(v)
 
     def _predicted_direction(self, attitude) -> np.ndarray:
-        from slung_env.sensing.load_estimator import predicted_unit_vector
-
         return predicted_unit_vector(
             self.estimator.state[None, :],
             quaternion_to_matrix(attitude),

@@ -169,7 +169,6 @@ def test_bad_parameters():
         world.step(np.array([0, 0, 0, 0, np.nan, 0, 0, 0, 0.0]), 0.1)
     with pytest.raises(ValueError, match="load_position"):
         world.reset([0.0, np.inf, 0.0])
-    assert FT == 0.3048
 
 
 @pytest.fixture(scope="module")
