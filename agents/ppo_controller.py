@@ -11,6 +11,7 @@ vecnormalize.pkl, config.json); `PPOController(policy_dir)` loads another run di
 
 from __future__ import annotations
 
+import json
 import pickle
 import zipfile
 from pathlib import Path
@@ -90,6 +91,24 @@ class PPOController(ControllerBase):
             except Exception as err:
                 raise ValueError(f"policy: {stats} is not readable ({err})") from err
         self.deterministic = bool(deterministic)
+
+    def describe(self) -> dict[str, Any]:
+        """What `slung-eval report` shows about this policy: its training configuration and
+        learning curve (evaluations.json of the run directory, if present)."""
+        info: dict[str, Any] = {"policy_dir": str(self.policy_dir)}
+        for name, key in (("config.json", "config"), ("evaluations.json", "evaluations")):
+            path = self.policy_dir / name
+            if path.is_file():
+                info[key] = json.loads(path.read_text())
+        config = info.get("config", {})
+        if config:
+            randomized = "on" if config.get("domain_randomization") else "off"
+            info["summary"] = (
+                f"{config.get('algorithm', '?').upper()}, {config.get('timesteps', 0):,} steps "
+                f"on {', '.join(config.get('maneuvers', []))} ({config.get('observation_mode')} "
+                f"sensing, domain randomization {randomized})"
+            )
+        return info
 
     def _reset_impl(self, task: Task, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
         pass

@@ -4,19 +4,20 @@
 horizon rollout and linearization, the single-point public calls, and the generic Newton path
 of the VI as a reference for the compiled closed form, VI against Euler.
 
-`world` (slung_env.sim.bench): the world's real-time factor with the reference controller in
-the loop, against the number of cable segments.
-
 `guidance`: one guidance cycle (N = 120, dt = 0.1 s, up to 5 DDP iterations with the Armijo
 search) for VI-DDP and Euler-DDP, and crocoddyl's FDDP on the equivalent problem when the
 optional `bench` extra is installed.
 
-Cases run interleaved (round robin, so machine load hits all alike); each figure is the median
-over repeats. Speed is reported, never asserted.
+`world` (slung_env.sim.bench), `detector` (slung_env.sensing.bench) and `env`
+(slung_env.env_bench) are the others that `slung-bench` runs.
 
-    slung-bench integrators --repeats 30
-    slung-bench guidance
-    slung-bench world
+Cases run interleaved (round robin, so machine load hits all alike); each figure is the median
+over repeats. Speed is reported, never asserted. Each benchmark is an entry point of the
+`slung_env.benchmarks` group returning a BenchmarkTable (slung_env.evaluation.bench), run here
+and by `slung-eval bench`:
+
+    slung-bench integrators
+    slung-bench all --quick
 """
 
 from __future__ import annotations
@@ -32,9 +33,12 @@ from tqdm import tqdm
 from planners.euler import EulerDiscretization
 from planners.systems import SlungLoadPointMass
 from planners.variational import MidpointVI
+from slung_env.evaluation.bench import BenchmarkTable, run_benchmarks
 
 HORIZON_KNOTS = 120  # N, the paper's 12 s horizon at dt = 0.1 s (Sec. 6.1)
 GUIDANCE_DT = 0.1  # [s], Sec. 6.1
+REPEATS, QUICK_REPEATS = 20, 5  # samples per case (the median is reported): full, --quick
+BENCHMARKS = ("integrators", "guidance", "world", "detector", "env")  # slung-bench's order
 
 
 @dataclass(frozen=True)
@@ -84,7 +88,9 @@ def _cases(rng: np.random.Generator) -> list[tuple[str, str, int, Callable[[], o
     return cases
 
 
-def integrator_benchmark(repeats: int = 30, seed: int = 0, progress: bool = True) -> list[BenchRow]:
+def integrator_benchmark(
+    repeats: int = REPEATS, seed: int = 0, progress: bool = True
+) -> list[BenchRow]:
     """The integrator cases; one BenchRow per (case, model)."""
     return measure(_cases(np.random.default_rng(seed)), repeats, progress=progress)
 
@@ -115,20 +121,38 @@ def measure(
     ]
 
 
-def format_table(rows: list[BenchRow], baseline: str = "Euler") -> str:
-    """Markdown table with each model's time per call and its ratio to `baseline`'s."""
-    base = {r.case: r for r in rows if r.model == baseline}
-    lines = [
-        f"| case | model | per call [us] | per unit [us] | rate [1/s] | time / {baseline}'s |",
-        "|---|---|---:|---:|---:|---:|",
-    ]
-    for r in rows:
-        ratio = r.seconds_per_call / base[r.case].seconds_per_call if r.case in base else np.nan
-        lines.append(
-            f"| {r.case} | {r.model} | {1e6 * r.seconds_per_call:.2f} | "
-            f"{1e6 * r.seconds_per_call / r.units:.3f} | {r.rate:,.0f} | {ratio:.2f} |"
+def integrator_table(quick: bool = False, progress: bool = True) -> BenchmarkTable:
+    """The integrator cases with each model's time per call over Euler's (the entry point)."""
+    repeats = QUICK_REPEATS if quick else REPEATS
+    rows = integrator_benchmark(repeats=repeats, progress=progress)
+    baseline = "Euler"
+    base = {r.case: r.seconds_per_call for r in rows if r.model == baseline}
+    cells = [
+        (
+            r.case,
+            r.model,
+            f"{1e6 * r.seconds_per_call:.2f}",
+            f"{1e6 * r.seconds_per_call / r.units:.3f}",
+            f"{r.rate:,.0f}",
+            f"{r.seconds_per_call / base[r.case]:.2f}",
         )
-    return "\n".join(lines)
+        for r in rows
+    ]
+    return BenchmarkTable(
+        name="integrators",
+        title=f"Integrators: the DDP's calls on the slung model (N = {HORIZON_KNOTS}, "
+        f"dt = {GUIDANCE_DT} s), VI against Euler",
+        columns=(
+            "case",
+            "model",
+            "per call [us]",
+            "per unit [us]",
+            "rate [1/s]",
+            f"time / {baseline}'s",
+        ),
+        rows=tuple(cells),
+        notes=f"Median of {repeats} repeats, cases interleaved.",
+    )
 
 
 def _guidance_cases(exact_iterations: bool):
@@ -175,28 +199,55 @@ def _guidance_cases(exact_iterations: bool):
     return cases
 
 
-def guidance_benchmark(repeats: int = 20, progress: bool = True) -> list[BenchRow]:
+def guidance_benchmark(repeats: int = REPEATS, progress: bool = True) -> list[BenchRow]:
     """One guidance cycle per model; see the module docstring."""
     cases = _guidance_cases(True) + _guidance_cases(False)
     return measure(cases, repeats, min_time=0.0, progress=progress)
 
 
-def format_guidance_table(rows: list[BenchRow]) -> str:
-    """Cycle times, their share of the 0.1 s guidance period, and ratios to crocoddyl."""
-    croc = {r.case: r for r in rows if r.model.startswith("crocoddyl")}
-    lines = [
-        "| case | planner | cycle [ms] | share of the 0.1 s period | time / crocoddyl's |",
-        "|---|---|---:|---:|---:|",
+def guidance_table(quick: bool = False, progress: bool = True) -> BenchmarkTable:
+    """Cycle times, their share of the 0.1 s period, over VI-DDP's and crocoddyl's (entry point).
+
+    crocoddyl is optional (the `bench` extra): without it its rows are missing, its ratio column
+    reads "-" and the notes say so. It runs the 5-iteration case only.
+    """
+    repeats = QUICK_REPEATS if quick else REPEATS
+    rows = guidance_benchmark(repeats=repeats, progress=progress)
+    croc = {r.case: r.seconds_per_call for r in rows if r.model.startswith("crocoddyl")}
+    ours = {r.case: r.seconds_per_call for r in rows if r.model == "VI-DDP"}
+
+    def ratio(r: BenchRow, base: dict[str, float]) -> str:
+        return f"{r.seconds_per_call / base[r.case]:.2f}" if r.case in base else "-"
+
+    cells = [
+        (
+            r.case,
+            r.model,
+            f"{1e3 * r.seconds_per_call:.3f}",
+            f"{100 * r.seconds_per_call / GUIDANCE_DT:.2f}%",
+            ratio(r, ours),
+            ratio(r, croc),
+        )
+        for r in rows
     ]
-    for r in rows:
-        ratio = (
-            f"{r.seconds_per_call / croc[r.case].seconds_per_call:.2f}" if r.case in croc else "-"
-        )
-        lines.append(
-            f"| {r.case} | {r.model} | {1e3 * r.seconds_per_call:.3f} | "
-            f"{100 * r.seconds_per_call / GUIDANCE_DT:.2f}% | {ratio} |"
-        )
-    return "\n".join(lines)
+    notes = f"Median of {repeats} repeats, cases interleaved."
+    if not croc:
+        notes += " crocoddyl not installed (pip install -e '.[bench]'): its rows are missing."
+    return BenchmarkTable(
+        name="guidance",
+        title=f"Guidance: one cycle (N = {HORIZON_KNOTS}, dt = {GUIDANCE_DT} s, "
+        "up to 5 DDP iterations), cold started from a kicked load",
+        columns=(
+            "case",
+            "planner",
+            "cycle [ms]",
+            f"share of the {GUIDANCE_DT} s period",
+            "time / VI-DDP's",
+            "time / crocoddyl's",
+        ),
+        rows=tuple(cells),
+        notes=notes,
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -204,31 +255,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "which",
         nargs="?",
-        choices=("integrators", "guidance", "world", "detector", "env", "all"),
+        choices=(*BENCHMARKS, "all"),
         default="all",
         help="which benchmark (default: all)",
     )
-    parser.add_argument("--repeats", type=int, default=20, help="samples per case (median)")
+    parser.add_argument(
+        "--quick", action="store_true", help="a few repeats and short runs (seconds each)"
+    )
     args = parser.parse_args(argv)
-    if args.repeats < 1:
-        parser.error(f"--repeats: must be >= 1, got {args.repeats}")
-    if args.which in ("integrators", "all"):
-        print(format_table(integrator_benchmark(repeats=args.repeats)))
-    if args.which in ("guidance", "all"):
-        print(format_guidance_table(guidance_benchmark(repeats=args.repeats)))
-    if args.which in ("world", "all"):
-        from slung_env.sim.bench import format_world_table, world_benchmark
-
-        print(format_world_table(world_benchmark(repeats=min(args.repeats, 5))))
-    if args.which in ("detector", "all"):
-        from slung_env.sensing.bench import detector_benchmark, format_detector_table
-
-        rows = detector_benchmark(frames=60, rng=np.random.default_rng(0), repeats=7)
-        print(format_detector_table(rows))
-    if args.which in ("env", "all"):
-        from slung_env.env_bench import env_benchmark, format_env_table
-
-        print(format_env_table(env_benchmark(repeats=min(args.repeats, 5))))
+    names = BENCHMARKS if args.which == "all" else (args.which,)
+    for i, name in enumerate(names):  # one at a time, each printed when it is done
+        (table,) = run_benchmarks([name], quick=args.quick, progress=True)
+        print(("\n" if i else "") + table.to_markdown(), flush=True)
     return 0
 
 

@@ -13,6 +13,7 @@ controller joins the benchmark with no change to this package.
 
 from __future__ import annotations
 
+import inspect
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -143,14 +144,27 @@ def available_controllers() -> dict[str, EntryPoint]:
     return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
 
 
-def make_controller(name: str) -> Controller:
-    """Instantiate a registered controller by name; unknown names list the known ones."""
+def make_controller(name: str, **options: Any) -> Controller:
+    """Instantiate a registered controller by name with its constructor's keyword `options`.
+
+    Unknown names list the registered ones; unknown options list the constructor's keywords.
+    """
     known = available_controllers()
     if name not in known:
         raise ValueError(
             f"controller: unknown name {name!r}; registered: {', '.join(sorted(known)) or 'none'}"
         )
-    controller = known[name].load()()
+    cls = known[name].load()
+    if options:
+        parameters = inspect.signature(cls).parameters
+        takes_any = any(p.kind is p.VAR_KEYWORD for p in parameters.values())
+        unknown = sorted(set(options) - set(parameters))
+        if unknown and not takes_any:
+            raise ValueError(
+                f"{unknown[0]}: not an option of controller {name!r}; "
+                f"allowed: {', '.join(parameters) or 'none'}"
+            )
+    controller = cls(**options)
     if not isinstance(controller, Controller):
         raise TypeError(f"controller {name!r} ({known[name].value}) lacks the Controller API")
     return controller

@@ -50,6 +50,7 @@ the registered ids).
 
 ## Arguments
 maneuver ("hover", "waypoint", "circle", "waypoint_smooth"), kicks (override the maneuver's),
+duration [s] (override the maneuver's episode length; kicks after it are dropped),
 wind_speed [m/s], wind_direction [rad], turbulence ("none", "light", "moderate", "severe"),
 observation_mode ("camera", "synthetic", "true"), navigation_errors (bool), camera_scale
 (render every n-th pixel), guidance_period [s], world (`WorldParams`), sensing
@@ -70,7 +71,7 @@ import numpy as np
 from gymnasium import spaces
 
 from slung_env.controllers import ControllerBase
-from slung_env.maneuvers import MANEUVER_NAMES, Kick, Task, make_maneuver
+from slung_env.maneuvers import MANEUVER_DEFAULTS, MANEUVER_NAMES, Kick, Task, make_maneuver
 from slung_env.objective import TrackingWeights, running_cost_terms
 from slung_env.observation import (
     LOAD_POSITION,
@@ -154,6 +155,7 @@ class SlungLoadEnv(gym.Env):
         maneuver: str | tuple[str, ...] = "hover",
         *,
         kicks: tuple[Kick, ...] | None = None,
+        duration: float | None = None,
         wind_speed: float = 0.0,
         wind_direction: float = 0.0,
         turbulence: str = "none",
@@ -180,9 +182,10 @@ class SlungLoadEnv(gym.Env):
                 f"render_mode: must be None or one of {self.metadata['render_modes']}, "
                 f"got {render_mode!r}"
             )
-        overrides = {} if kicks is None else {"kicks": tuple(kicks)}
+        if duration is not None and not (np.isfinite(duration) and duration > 0):
+            raise ValueError(f"duration: must be a finite number of seconds > 0, got {duration!r}")
         # several maneuvers: one is drawn at every reset (a training mix)
-        self.maneuvers = tuple(make_maneuver(name, **overrides) for name in names)
+        self.maneuvers = tuple(_maneuver(name, kicks, duration) for name in names)
         self.maneuver = self.maneuvers[0]
         base = world or WorldParams()
         wind = WindParams(speed=wind_speed, direction=wind_direction, turbulence=turbulence)
@@ -422,6 +425,18 @@ class SlungLoadEnv(gym.Env):
             REFERENCE_POSITION: np.asarray(ref.position, dtype=np.float64),
             REFERENCE_VELOCITY: np.asarray(ref.velocity, dtype=np.float64),
         }
+
+
+def _maneuver(name: str, kicks: tuple[Kick, ...] | None, duration: float | None):
+    """The named maneuver with optional kicks and duration [s]; a shorter duration drops the
+    kicks after it."""
+    overrides: dict[str, Any] = {} if kicks is None else {"kicks": tuple(kicks)}
+    if duration is not None:
+        chosen = overrides.get("kicks", MANEUVER_DEFAULTS[name].kicks)
+        overrides.update(
+            duration=float(duration), kicks=tuple(k for k in chosen if k.time <= duration)
+        )
+    return make_maneuver(name, **overrides)
 
 
 def _advanced(command: np.ndarray, tau: float) -> np.ndarray:

@@ -4,6 +4,7 @@ A random controller (commands scattered about the current position, so the vehic
 the air) drives each mode for `steps` steps on one core; figures are medians over repeats,
 modes interleaved. Memory: the resident-set growth of the process for one more env, and over
 a long episode (the pipeline's history is bounded, nothing grows with the episode).
+`env_table` is the `env` entry point of `slung_env.benchmarks` (speed only).
 """
 
 from __future__ import annotations
@@ -16,13 +17,26 @@ import numpy as np
 from tqdm import tqdm
 
 from slung_env.env import SlungLoadEnv
+from slung_env.evaluation.bench import BenchmarkTable
+from slung_env.sensing.camera import CameraParams
+
+STEPS, REPEATS = 300, 5  # steps per run, runs per mode (median): full
+QUICK_STEPS, QUICK_REPEATS = 50, 3  # the same for quick=True
 
 
 @dataclass(frozen=True)
 class EnvBenchRow:
+    """One observation mode: steps per wall second, and the env's step period [s]."""
+
     mode: str
     camera_scale: int
     steps_per_second: float
+    step_period: float
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.steps_per_second * self.step_period
 
 
 def resident_megabytes() -> float:
@@ -50,7 +64,9 @@ def random_steps(env: SlungLoadEnv, steps: int, rng: np.random.Generator) -> flo
     return time.perf_counter() - t0
 
 
-def env_benchmark(steps: int = 300, repeats: int = 3, progress: bool = True) -> list[EnvBenchRow]:
+def env_benchmark(
+    steps: int = STEPS, repeats: int = REPEATS, progress: bool = True
+) -> list[EnvBenchRow]:
     """Steps/s of the true, synthetic and camera (full size and 1/2) modes."""
     cases = [("true", 1), ("synthetic", 1), ("camera", 1), ("camera", 2)]
     envs = {c: SlungLoadEnv("circle", observation_mode=c[0], camera_scale=c[1]) for c in cases}
@@ -61,7 +77,10 @@ def env_benchmark(steps: int = 300, repeats: int = 3, progress: bool = True) -> 
     for _ in tqdm(range(repeats), desc="env benchmark", disable=not progress):
         for c, env in envs.items():
             walls[c].append(random_steps(env, steps, rng))
-    return [EnvBenchRow(m, s, steps / float(np.median(walls[(m, s)]))) for m, s in cases]
+    return [
+        EnvBenchRow(m, s, steps / float(np.median(walls[(m, s)])), envs[(m, s)].dt)
+        for m, s in cases
+    ]
 
 
 def memory_figures(long_steps: int = 20_000) -> dict[str, float]:
@@ -81,13 +100,29 @@ def memory_figures(long_steps: int = 20_000) -> dict[str, float]:
     }
 
 
-def format_env_table(rows: list[EnvBenchRow]) -> str:
-    lines = ["| observation mode | image | steps/s | real-time factor |", "|---|---|---:|---:|"]
-    for r in rows:
-        image = (
-            f"{1360 // r.camera_scale} x {1024 // r.camera_scale}" if r.mode == "camera" else "-"
+def env_table(quick: bool = False, progress: bool = True) -> BenchmarkTable:
+    """Steps/s, real-time factor and speed over the true mode's, per mode (entry point)."""
+    steps, repeats = (QUICK_STEPS, QUICK_REPEATS) if quick else (STEPS, REPEATS)
+    rows = env_benchmark(steps=steps, repeats=repeats, progress=progress)
+    (base,) = [r.steps_per_second for r in rows if r.mode == "true"]
+    camera = CameraParams()  # the env's default camera, rendered at 1/camera_scale
+    cells = [
+        (
+            r.mode,
+            f"{camera.width // r.camera_scale} x {camera.height // r.camera_scale}"
+            if r.mode == "camera"
+            else "-",
+            f"{r.steps_per_second:.0f}",
+            f"{r.real_time_factor:.0f}x",
+            f"{r.steps_per_second / base:.2f}",
         )
-        lines.append(
-            f"| {r.mode} | {image} | {r.steps_per_second:.0f} | {r.steps_per_second * 0.1:.0f}x |"
-        )
-    return "\n".join(lines)
+        for r in rows
+    ]
+    return BenchmarkTable(
+        name="env",
+        title="Environment: steps per second per observation mode (circle maneuver)",
+        columns=("observation mode", "image", "steps/s", "real-time factor", "speed / true's"),
+        rows=tuple(cells),
+        notes=f"Random commands, {steps} steps per run, median of {repeats} runs, modes "
+        f"interleaved, one core; a step is one guidance period ({rows[0].step_period:g} s).",
+    )

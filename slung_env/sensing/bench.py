@@ -15,8 +15,9 @@ over the frames; the detectors interleaved within each repeat on the same frames
 error [full-res px] against the renderer's projected lid centre (median, max) and misses;
 false detections: any detection on a frame without the lid, and a detection more than
 the lid's projected radius (~12 px) from its centre on a frame with it (a detection
-within it is a hit, whatever its error). Also the render time per frame.
-Speed is reported, never asserted (DESIGN.md).
+within it is a hit, whatever its error). Also the render time per frame. Times are also
+given over our full-frame detector's, measured beside it. Speed is reported, never asserted
+(DESIGN.md). `detector_table` is the `detector` entry point of `slung_env.benchmarks`.
 
 OpenCV settings, tuned on these frames for a bright disk of the expected size (the lid's
 semi-axes a_c, a_r in pixels at the nominal range):
@@ -42,7 +43,9 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from tqdm import tqdm
 
+from slung_env.evaluation.bench import BenchmarkTable
 from slung_env.frames import quaternion_to_matrix
 from slung_env.sensing.camera import (
     BrightLine,
@@ -60,6 +63,9 @@ LID_RADIUS = 0.12  # [m] E: the 0.24 m bucket (PARAMETERS.md)
 HOOK_OFFSET = (0.5, 0.0, 0.5)  # [m] camera -> hook, body frame; E: hook ahead of and below it
 ATTITUDE_STD = math.radians(3.0)  # [rad] roll and pitch spread of the hover; E
 WINDOW_ERROR_STD = 8.0  # [px] error of the predicted pixel given to the windowed search; E
+FRAMES, REPEATS = 60, 7  # frames per set, timing repeats (median): full
+QUICK_FRAMES, QUICK_REPEATS = 10, 3  # the same for quick=True
+OURS = "eqs. 61-62 (full frame)"  # the baseline of the time ratios
 
 
 @dataclass(frozen=True)
@@ -169,10 +175,11 @@ def _opencv_detectors(a_c: float, a_r: float, width: int) -> dict[str, Callable]
 
 
 def detector_benchmark(
-    frames: int = 40,
+    frames: int = FRAMES,
     rng: np.random.Generator | None = None,
-    repeats: int = 5,
+    repeats: int = REPEATS,
     camera_params: CameraParams | None = None,
+    progress: bool = True,
 ) -> list[DetectorBenchRow]:
     """Time, accuracy and false detections of the detectors (module docstring).
 
@@ -182,6 +189,7 @@ def detector_benchmark(
     rng : numpy.random.Generator for the scenes, texture and noise (default seed 0).
     repeats : timing repeats (interleaved); the median is reported.
     camera_params : the camera (default: 1360 x 1024, eq. 63's aspect, noise 2).
+    progress : show a progress bar over the rendered frames.
 
     Returns
     -------
@@ -203,7 +211,7 @@ def detector_benchmark(
     free_set: list[_Frame] = []
     cluttered_set: list[_Frame] = []
     render_times = []
-    for _ in range(frames):
+    for _ in tqdm(range(frames), desc="detector benchmark", disable=not progress):
         position, body_to_ned, lid, axis, cable = _scene(camera, rng)
         t0 = time.perf_counter()
         image = renderer.render(position, body_to_ned, lid, axis, LID_RADIUS, cable)
@@ -236,7 +244,7 @@ def detector_benchmark(
         return run
 
     detectors = {
-        "eqs. 61-62 (full frame)": ours(False),
+        OURS: ours(False),
         f"eqs. 61-62 (window +-{detector.params.window} px)": ours(True),
     }
     detectors.update(
@@ -293,25 +301,46 @@ def detector_benchmark(
     return rows
 
 
-def format_detector_table(rows: list[DetectorBenchRow]) -> str:
-    """The rows as a markdown table."""
+def detector_table(quick: bool = False, progress: bool = True) -> BenchmarkTable:
+    """Time over ours (full frame), accuracy and false detections per detector (entry point)."""
+    frames, repeats = (QUICK_FRAMES, QUICK_REPEATS) if quick else (FRAMES, REPEATS)
+    rows = detector_benchmark(frames, np.random.default_rng(0), repeats, progress=progress)
+    (base,) = [r.time_ms for r in rows if r.name == OURS]
 
-    def num(x: float, fmt: str) -> str:
-        return "-" if math.isnan(x) else format(x, fmt)
+    def num(x: float) -> str:
+        return "-" if math.isnan(x) else f"{x:.2f}"
 
-    lines = [
-        "| detector | time [ms/frame] | centre error median / max [px] | misses | "
-        "false detections: no lid / with lid |",
-        "|---|---:|---:|---:|---:|",
-    ]
+    cells = []
     for r in rows:
+        timing = (r.name, f"{r.time_ms:.2f}", f"{r.time_ms / base:.2f}")
         if r.distractor_frames == 0:  # the render row
-            lines.append(f"| {r.name} | {r.time_ms:.2f} | - | - | - |")
+            cells.append((*timing, "-", "-", "-", "-", "-"))
             continue
-        lines.append(
-            f"| {r.name} | {r.time_ms:.2f} | {num(r.median_error_px, '.2f')} / "
-            f"{num(r.max_error_px, '.2f')} | {r.misses}/{r.lid_frames} | "
-            f"{r.false_without_lid}/{r.distractor_frames} / "
-            f"{r.false_with_lid}/{r.distractor_frames} |"
+        cells.append(
+            (
+                *timing,
+                num(r.median_error_px),
+                num(r.max_error_px),
+                f"{r.misses}/{r.lid_frames}",
+                f"{r.false_without_lid}/{r.distractor_frames}",
+                f"{r.false_with_lid}/{r.distractor_frames}",
+            )
         )
-    return "\n".join(lines)
+    return BenchmarkTable(
+        name="detector",
+        title="Detector: eqs. 61-62 against OpenCV on rendered frames",
+        columns=(
+            "detector",
+            "time [ms/frame]",
+            "time / ours (full frame)",
+            "centre error median [px]",
+            "centre error max [px]",
+            "misses",
+            "false detections, no lid",
+            "false detections, with lid",
+        ),
+        rows=tuple(cells),
+        notes=f"{frames} frames per set (lid; distractors without the lid; distractors with it), "
+        f"time per lid frame, median of {repeats} repeats, detectors interleaved. A detection "
+        "farther than the lid's projected radius from its centre is false.",
+    )

@@ -4,7 +4,9 @@ For each segment count the world flies the hover maneuver's 10 ft/s kick under t
 controller (commands at the guidance period, 0.1 s) for `duration` simulated seconds. Reported:
 the real-time factor (simulated seconds per wall-clock second, median of repeats, one core),
 and the load-position deviation from a finely discretized line (the accuracy the segment
-count costs). Measured side by side in one process; speed is reported, never asserted.
+count costs), and the speed relative to the default segment count. Measured side by side in
+one process; speed is reported, never asserted. `world_table` is the `world` entry point of
+`slung_env.benchmarks`.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
+from slung_env.evaluation.bench import BenchmarkTable
 from slung_env.maneuvers import Task, make_maneuver
 from slung_env.sim.cable import CableParams
 from slung_env.sim.world import World, WorldParams
@@ -23,6 +26,8 @@ from slung_env.units import FT
 
 GUIDANCE_PERIOD = 0.1  # [s]
 REFERENCE_SEGMENTS = 40  # the "fine" line the others are compared with
+DURATION, REPEATS = 20.0, 5  # [s] simulated per run, runs per segment count (median): full
+QUICK_DURATION, QUICK_REPEATS = 5.0, 3  # the same for quick=True
 
 
 @dataclass(frozen=True)
@@ -52,7 +57,10 @@ def fly_kick(segments: int, duration: float) -> tuple[np.ndarray, float, float]:
 
 
 def world_benchmark(
-    segment_counts=(2, 5, 10, 20), duration: float = 20.0, repeats: int = 3, progress: bool = True
+    segment_counts=(2, 5, 10, 20),
+    duration: float = DURATION,
+    repeats: int = REPEATS,
+    progress: bool = True,
 ) -> list[WorldBenchRow]:
     """The real-time factor and the deviation from a 40-segment line per segment count."""
     fly_kick(2, 0.2)  # compile
@@ -72,14 +80,34 @@ def world_benchmark(
     return rows
 
 
-def format_world_table(rows: list[WorldBenchRow]) -> str:
-    lines = [
-        "| segments | physics step [ms] | real-time factor | max deviation from 40 segments [m] |",
-        "|---:|---:|---:|---:|",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r.segments} | {1e3 * r.physics_dt:.3f} | {r.real_time_factor:.0f}x | "
-            f"{r.max_deviation:.4f} |"
+def world_table(quick: bool = False, progress: bool = True) -> BenchmarkTable:
+    """Real-time factor, deviation from 40 segments, speed over the default's (entry point)."""
+    duration, repeats = (QUICK_DURATION, QUICK_REPEATS) if quick else (DURATION, REPEATS)
+    rows = world_benchmark(duration=duration, repeats=repeats, progress=progress)
+    default = CableParams().segments
+    (base,) = [r.real_time_factor for r in rows if r.segments == default]
+    cells = [
+        (
+            str(r.segments),
+            f"{1e3 * r.physics_dt:.3f}",
+            f"{r.real_time_factor:.0f}x",
+            f"{r.max_deviation:.4f}",
+            f"{r.real_time_factor / base:.2f}",
         )
-    return "\n".join(lines)
+        for r in rows
+    ]
+    return BenchmarkTable(
+        name="world",
+        title="World: real-time factor and accuracy against the cable's segment count",
+        columns=(
+            "segments",
+            "physics step [ms]",
+            "real-time factor",
+            f"max deviation from {REFERENCE_SEGMENTS} segments [m]",
+            f"speed / {default} segments'",
+        ),
+        rows=tuple(cells),
+        notes=f"Hover with a 10 ft/s load kick under the reference controller, {duration:g} s "
+        f"simulated per run, median of {repeats} runs, one core; {default} segments is the "
+        "default line.",
+    )

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from slung_env.sensing.bench import detector_benchmark, format_detector_table
+from slung_env.sensing.bench import detector_benchmark
 from slung_env.sensing.camera import (
     BrightLine,
     BrightPatch,
@@ -325,12 +325,11 @@ def test_coloured_disk():
 
 
 def test_benchmark_runs():
-    rows = detector_benchmark(frames=2, rng=np.random.default_rng(0), repeats=1)
+    rows = detector_benchmark(frames=2, rng=np.random.default_rng(0), repeats=1, progress=False)
     assert [r.name.split(" ")[0] for r in rows] == [
         "eqs.", "eqs.", "cv2.HoughCircles", "cv2.SimpleBlobDetector", "render",
     ]  # fmt: skip
     assert rows[0].misses == 0 and rows[0].false_without_lid == 0
-    assert len(format_detector_table(rows).splitlines()) == 2 + len(rows)
 
 
 # ----------------------------------------------------------------------------- bad input

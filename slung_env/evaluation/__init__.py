@@ -1,0 +1,8 @@
+"""Evaluation: studies of controllers x maneuvers x seeds x conditions, their metrics,
+reports and benchmarks (`slung-eval`). Controllers and benchmarks are found through entry
+points; this package never imports `planners` or `agents`.
+
+study.py (what to run), runner.py (how, on which backend), trace.py and store.py (what is
+written, crash-safe), metrics.py (per-episode scores on the truth), figures.py and report.py
+(the report), bench.py (the benchmarks), cli.py (`slung-eval`).
+"""

@@ -1,0 +1,383 @@
+"""A study: blocks of controllers x maneuvers x seeds x conditions, expanded to episodes.
+
+A study file is TOML (or YAML with PyYAML installed)::
+
+    name = "my-study"
+    duration = 30.0            # optional: shorten every maneuver [s]; later kicks are dropped
+    camera_scale = 1           # render every n-th pixel in the camera mode
+
+    [controller_options.ppo]   # keyword arguments of a controller's constructor
+    policy_dir = "runs/ppo"
+
+    [[block]]
+    name = "comparison"
+    controllers = ["vi-ddp", "reference"]
+    maneuvers = ["hover", "circle"]
+    seeds = [0, 1, 2]
+    observation_mode = ["camera"]      # the conditions: every list is one axis of the matrix
+    navigation_errors = [true, false]
+
+Conditions (`CONDITIONS`): observation_mode, navigation_errors, wind_speed [m/s], turbulence,
+planner_dt [s] (the knot spacing of controllers whose constructor takes `dt`; "default"
+keeps theirs, and for the others the axis collapses), latency ("off", "measured": the
+controller's own compute time delays its command, or a fixed number of seconds).
+
+Each episode has a key: a hash of everything that decides its outcome, so an episode shared
+by two blocks runs once and a resumed run finds what is done.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import inspect
+import itertools
+import json
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from slung_env.controllers import available_controllers
+from slung_env.maneuvers import MANEUVER_NAMES
+from slung_env.sensing.pipeline import SENSING_MODES
+
+OBSERVATION_MODES = SENSING_MODES
+TURBULENCE_LEVELS = ("none", "light", "moderate", "severe")
+LATENCY_MODES = ("off", "measured")
+DEFAULT_DT = "default"
+BUILTIN_STUDIES = ("paper", "quick")
+
+
+def _choice(allowed: Sequence[str]):
+    def check(field_name: str, value: Any) -> Any:
+        if value not in allowed:
+            raise ValueError(
+                f"{field_name}: unknown value {value!r}; allowed: {', '.join(map(str, allowed))}"
+            )
+        return value
+
+    return check
+
+
+def _boolean(field_name: str, value: Any) -> bool:
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, str) and value.lower() in ("on", "true", "yes", "off", "false", "no"):
+        return value.lower() in ("on", "true", "yes")
+    raise ValueError(f"{field_name}: expected true/false (or on/off), got {value!r}")
+
+
+def _number(field_name: str, value: Any, low: float, high: float, *, open_low: bool = False):
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{field_name}: expected a number, got {value!r}") from None
+    if isinstance(value, bool) or not (low < x <= high if open_low else low <= x <= high):
+        bracket = "(" if open_low else "["
+        raise ValueError(f"{field_name}: must lie in {bracket}{low}, {high}], got {value!r}")
+    return x
+
+
+def _wind_speed(field_name: str, value: Any) -> float:
+    return _number(field_name, value, 0.0, 30.0)  # [m/s] E: beyond 30 m/s nobody flies a load
+
+
+def _planner_dt(field_name: str, value: Any) -> float | str:
+    if value in (None, DEFAULT_DT):
+        return DEFAULT_DT
+    return _number(field_name, value, 0.0, 1.0, open_low=True)  # [s] E: 10 knots/s at least
+
+
+def _latency(field_name: str, value: Any) -> float | str:
+    if isinstance(value, str) and value in LATENCY_MODES:
+        return value
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            raise ValueError(
+                f"{field_name}: expected 'off', 'measured' or seconds in [0, 1], got {value!r}"
+            ) from None
+    return _number(field_name, value, 0.0, 1.0)  # [s] at most the env's one-step latency cap
+
+
+CONDITIONS: dict[str, tuple[Any, Any]] = {  # name -> (default, validator)
+    "observation_mode": ("camera", _choice(OBSERVATION_MODES)),
+    "navigation_errors": (True, _boolean),
+    "wind_speed": (0.0, _wind_speed),
+    "turbulence": ("none", _choice(TURBULENCE_LEVELS)),
+    "planner_dt": (DEFAULT_DT, _planner_dt),
+    "latency": ("off", _latency),
+}
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One episode: everything that decides its outcome (JSON-able)."""
+
+    controller: str
+    maneuver: str
+    seed: int
+    observation_mode: str
+    navigation_errors: bool
+    wind_speed: float  # [m/s]
+    turbulence: str
+    planner_dt: float | str  # [s] or "default"
+    latency: float | str  # "off", "measured" or [s]
+    duration: float | None  # [s] or None: the maneuver's
+    camera_scale: int
+    controller_options: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def key(self) -> str:
+        """A stable identifier: a hash of the canonical JSON of the spec."""
+        canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return "ep-" + hashlib.sha1(canonical.encode()).hexdigest()[:16]
+
+    @property
+    def conditions(self) -> dict[str, Any]:
+        return {name: getattr(self, name) for name in CONDITIONS}
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["controller_options"] = dict(self.controller_options)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> EpisodeSpec:
+        return cls(**d)
+
+
+@dataclass(frozen=True)
+class Block:
+    """One matrix of the study: the product of its axes."""
+
+    name: str
+    controllers: tuple[str, ...]
+    maneuvers: tuple[str, ...]
+    seeds: tuple[int, ...]
+    conditions: Mapping[str, tuple[Any, ...]]  # every name of CONDITIONS -> its values
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "controllers": list(self.controllers),
+            "maneuvers": list(self.maneuvers),
+            "seeds": list(self.seeds),
+            **{k: list(v) for k, v in self.conditions.items()},
+        }
+
+
+@dataclass(frozen=True)
+class Study:
+    """Blocks and the settings they share; `episodes()` expands it."""
+
+    name: str
+    blocks: tuple[Block, ...]
+    duration: float | None = None  # [s]
+    camera_scale: int = 1
+    controller_options: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "duration": self.duration,
+            "camera_scale": self.camera_scale,
+            "controller_options": {k: dict(v) for k, v in self.controller_options.items()},
+            "block": [b.to_dict() for b in self.blocks],
+        }
+
+    def block_episodes(self, block: Block) -> list[EpisodeSpec]:
+        """The block's episodes in a fixed order; the dt axis collapses for controllers
+        without a `dt` keyword."""
+        out, seen = [], set()
+        axes = [block.conditions[name] for name in CONDITIONS]
+        for controller, maneuver, values, seed in itertools.product(
+            block.controllers, block.maneuvers, itertools.product(*axes), block.seeds
+        ):
+            cond = dict(zip(CONDITIONS, values, strict=True))
+            if not _accepts_dt(controller):
+                cond["planner_dt"] = DEFAULT_DT
+            spec = EpisodeSpec(
+                controller=controller,
+                maneuver=maneuver,
+                seed=seed,
+                duration=self.duration,
+                camera_scale=self.camera_scale,
+                controller_options=dict(self.controller_options.get(controller, {})),
+                **cond,
+            )
+            if spec.key not in seen:
+                seen.add(spec.key)
+                out.append(spec)
+        return out
+
+    def episodes(self) -> list[EpisodeSpec]:
+        """Every distinct episode of the study, in block order."""
+        out, seen = [], set()
+        for block in self.blocks:
+            for spec in self.block_episodes(block):
+                if spec.key not in seen:
+                    seen.add(spec.key)
+                    out.append(spec)
+        return out
+
+
+def _accepts_dt(controller: str) -> bool:
+    cls = available_controllers()[controller].load()
+    try:
+        return "dt" in inspect.signature(cls).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+# ------------------------------------------------------------------------ parsing
+
+STUDY_KEYS = ("name", "duration", "camera_scale", "controller_options", "block")
+BLOCK_KEYS = ("name", "controllers", "maneuvers", "seeds", *CONDITIONS)
+
+
+def _unknown_key(key: str, allowed: Sequence[str], where: str) -> ValueError:
+    close = difflib.get_close_matches(key, allowed, n=1)
+    hint = f" (did you mean {close[0]!r}?)" if close else ""
+    return ValueError(f"{where}: unknown key {key!r}{hint}; allowed: {', '.join(allowed)}")
+
+
+def _as_list(value: Any) -> list:
+    return list(value) if isinstance(value, list | tuple) else [value]
+
+
+def _seeds(values: Any, where: str) -> tuple[int, ...]:
+    seeds = []
+    for v in _as_list(values):
+        if isinstance(v, str) and "-" in v.strip("-"):
+            low, high = v.split("-", 1)
+            try:
+                seeds.extend(range(int(low), int(high) + 1))
+                continue
+            except ValueError:
+                pass
+        if isinstance(v, bool) or not isinstance(v, int | str):
+            raise ValueError(f"{where}seeds: expected integers >= 0 or ranges 'a-b', got {v!r}")
+        try:
+            s = int(v)
+        except ValueError:
+            raise ValueError(f"{where}seeds: expected integers >= 0 or 'a-b', got {v!r}") from None
+        if s < 0:
+            raise ValueError(f"{where}seeds: must be >= 0, got {s}")
+        seeds.append(s)
+    if not seeds:
+        raise ValueError(f"{where}seeds: at least one seed is needed")
+    return tuple(dict.fromkeys(seeds))
+
+
+def parse_block(d: Mapping[str, Any], index: int = 0) -> Block:
+    """A Block from a mapping (a study file's [[block]] table or the CLI's flags)."""
+    where = f"block {index + 1} ({d.get('name', 'unnamed')!r}): "
+    for key in d:
+        if key not in BLOCK_KEYS:
+            raise _unknown_key(key, BLOCK_KEYS, where.rstrip(": "))
+    known = available_controllers()
+    for required in ("controllers", "maneuvers"):
+        if not _as_list(d.get(required, [])):
+            raise ValueError(f"{where}{required}: at least one is needed")
+    controllers = tuple(dict.fromkeys(_as_list(d["controllers"])))
+    for c in controllers:
+        if c not in known:
+            raise ValueError(
+                f"{where}controllers: unknown {c!r}; registered: {', '.join(sorted(known))}"
+            )
+    maneuvers = tuple(dict.fromkeys(_as_list(d["maneuvers"])))
+    for m in maneuvers:
+        if m not in MANEUVER_NAMES:
+            raise ValueError(f"{where}maneuvers: unknown {m!r}; known: {', '.join(MANEUVER_NAMES)}")
+    conditions = {}
+    for name, (default, check) in CONDITIONS.items():
+        values = _as_list(d.get(name, [default]))
+        if not values:
+            raise ValueError(f"{where}{name}: at least one value is needed")
+        conditions[name] = tuple(dict.fromkeys(check(where + name, v) for v in values))
+    return Block(
+        name=str(d.get("name", f"block{index + 1}")),
+        controllers=controllers,
+        maneuvers=maneuvers,
+        seeds=_seeds(d.get("seeds", [0]), where),
+        conditions=conditions,
+    )
+
+
+def parse_study(d: Mapping[str, Any], source: str = "study") -> Study:
+    """A Study from a mapping (a parsed study file); errors name the key and the file."""
+    try:
+        for key in d:
+            if key not in STUDY_KEYS:
+                raise _unknown_key(key, STUDY_KEYS, "top level")
+        blocks = d.get("block", [])
+        if isinstance(blocks, Mapping):
+            blocks = [blocks]
+        if not blocks:
+            raise ValueError("block: a study needs at least one [[block]]")
+        duration = d.get("duration")
+        if duration is not None:
+            duration = _number("duration", duration, 0.0, 3600.0, open_low=True)
+        scale = d.get("camera_scale", 1)
+        if isinstance(scale, bool) or not isinstance(scale, int) or not 1 <= scale <= 8:
+            raise ValueError(f"camera_scale: must be an integer in [1, 8], got {scale!r}")
+        options = d.get("controller_options", {})
+        if not isinstance(options, Mapping) or not all(
+            isinstance(v, Mapping) for v in options.values()
+        ):
+            raise ValueError("controller_options: expected tables [controller_options.<name>]")
+        known = available_controllers()
+        for name in options:
+            if name not in known:
+                raise ValueError(
+                    f"controller_options: unknown controller {name!r}; "
+                    f"registered: {', '.join(sorted(known))}"
+                )
+        return Study(
+            name=str(d.get("name", "study")),
+            blocks=tuple(parse_block(b, i) for i, b in enumerate(blocks)),
+            duration=duration,
+            camera_scale=scale,
+            controller_options={k: dict(v) for k, v in options.items()},
+        )
+    except ValueError as err:
+        raise ValueError(f"{source}: {err}") from None
+
+
+def load_study(source: str | Path) -> Study:
+    """A built-in study by name (`BUILTIN_STUDIES`) or a TOML/YAML study file."""
+    if isinstance(source, str) and source in BUILTIN_STUDIES:
+        text = resources.files("slung_env.evaluation").joinpath(f"studies/{source}.toml")
+        return parse_study(tomllib.loads(text.read_text()), f"built-in study {source!r}")
+    path = Path(source)
+    if not path.is_file():
+        raise ValueError(
+            f"study: {str(source)!r} is neither a file nor a built-in study "
+            f"({', '.join(BUILTIN_STUDIES)})"
+        )
+    text = path.read_text()
+    if path.suffix.lower() in (".yaml", ".yml"):
+        try:
+            import yaml
+        except ImportError:
+            raise ValueError(
+                f"{path.name}: YAML study files need PyYAML (pip install pyyaml); "
+                "TOML needs nothing"
+            ) from None
+        data = yaml.safe_load(text)
+    elif path.suffix.lower() == ".toml":
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            raise ValueError(f"{path.name}: not valid TOML: {err}") from None
+    else:
+        raise ValueError(f"{path.name}: a study file ends in .toml, .yaml or .yml")
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{path.name}: expected a table of keys at the top level")
+    return parse_study(data, path.name)

@@ -1,0 +1,140 @@
+"""Per-step traces of an episode: what is recorded, and how it is stored (columnar, atomic).
+
+One `.npz` file per episode, one named array per column (`numpy.load(path)` reads it). Rows
+are the env's steps: samples at t_k = k * period for k = 0..K (states, K+1 rows) and the K
+steps between them (commands, rewards, compute times).
+
+| column | shape | unit | what |
+|---|---|---|---|
+| time | (K+1,) | s | sample times |
+| load_position, load_velocity | (K+1, 3) | m, m/s | TRUE load centre of mass, NED |
+| load_reference_position, _velocity | (K+1, 3) | m, m/s | the maneuver's load reference |
+| load_estimate_position, _velocity | (K+1, 3) | m, m/s | what the controller observed |
+| vehicle_position, vehicle_velocity | (K+1, 3) | m, m/s | TRUE vehicle centre of mass |
+| vehicle_reference_position | (K+1, 3) | m | the vehicle reference (load reference raised by L) |
+| hook_position | (K+1, 3) | m | TRUE cable attachment on the vehicle |
+| vehicle_force | (K+1, 3) | N | TRUE rotor thrust vector, NED |
+| hook_tension | (K+1,) | N | top segment of the line |
+| slack | (K+1,) | bool | some line segment carries no tension |
+| command | (K, 9) | m, m/s, m/s^2 | the controller's command (position, velocity, acceleration) |
+| compute_time | (K,) | s | wall time of each `act` call |
+| reward | (K,) | - | the env's reward (minus the eq. 67 running cost over the step) |
+| cost_position, cost_velocity, cost_control | (K,) | - | the eq. 67 terms over the step |
+| saturated | (K,) | - | command entries the env saturated |
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+STATE_COLUMNS = {  # name -> trailing shape, sampled at t_0..t_K
+    "time": (),
+    "load_position": (3,),
+    "load_velocity": (3,),
+    "load_reference_position": (3,),
+    "load_reference_velocity": (3,),
+    "load_estimate_position": (3,),
+    "load_estimate_velocity": (3,),
+    "vehicle_position": (3,),
+    "vehicle_velocity": (3,),
+    "vehicle_reference_position": (3,),
+    "hook_position": (3,),
+    "vehicle_force": (3,),
+    "hook_tension": (),
+    "slack": (),
+}
+STEP_COLUMNS = {  # name -> trailing shape, one per step between samples
+    "command": (9,),
+    "compute_time": (),
+    "reward": (),
+    "cost_position": (),
+    "cost_velocity": (),
+    "cost_control": (),
+    "saturated": (),
+}
+COST_TERMS = ("position", "velocity", "control")
+
+
+class TraceRecorder:
+    """Fills preallocated columns for at most `max_steps` steps (no per-step allocation).
+
+    record_state(obs, info, task) at t_0 and after every step; record_step(...) per step.
+    """
+
+    def __init__(self, max_steps: int) -> None:
+        if max_steps < 1:
+            raise ValueError(f"max_steps: must be >= 1, got {max_steps}")
+        self._states = {k: np.full((max_steps + 1, *s), np.nan) for k, s in STATE_COLUMNS.items()}
+        self._steps = {k: np.full((max_steps, *s), np.nan) for k, s in STEP_COLUMNS.items()}
+        self.samples = 0
+        self.steps = 0
+
+    def record_state(self, obs: dict[str, np.ndarray], info: dict[str, Any], task) -> None:
+        if self.samples >= self._states["time"].shape[0]:
+            raise RuntimeError("TraceRecorder: more samples than max_steps + 1")
+        k, s, truth = self.samples, self._states, info["truth"]
+        t = float(truth["time"])
+        load_ref, vehicle_ref = task.load_reference(t), task.vehicle_reference(t)
+        s["time"][k] = t
+        s["load_position"][k] = truth["load_position"]
+        s["load_velocity"][k] = truth["load_velocity"]
+        s["load_reference_position"][k] = load_ref.position
+        s["load_reference_velocity"][k] = load_ref.velocity
+        s["load_estimate_position"][k] = obs["load_position"]
+        s["load_estimate_velocity"][k] = obs["load_velocity"]
+        s["vehicle_position"][k] = truth["vehicle_position"]
+        s["vehicle_velocity"][k] = truth["vehicle_velocity"]
+        s["vehicle_reference_position"][k] = vehicle_ref.position
+        s["hook_position"][k] = truth["hook_position"]
+        s["vehicle_force"][k] = truth["vehicle_force"]
+        tension = np.asarray(truth["cable_tension"])
+        s["hook_tension"][k] = tension[0]
+        s["slack"][k] = float(np.any(tension <= 0.0))
+        self.samples += 1
+
+    def record_step(
+        self, command: np.ndarray, compute_time: float, reward: float, info: dict[str, Any]
+    ) -> None:
+        k, s = self.steps, self._steps
+        s["command"][k] = command
+        s["compute_time"][k] = compute_time
+        s["reward"][k] = reward
+        for term in COST_TERMS:
+            s[f"cost_{term}"][k] = info["cost"][term]
+        s["saturated"][k] = info["saturated"]
+        self.steps += 1
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """The recorded part of every column (copies are not made)."""
+        out = {k: v[: self.samples] for k, v in self._states.items()}
+        out.update({k: v[: self.steps] for k, v in self._steps.items()})
+        out["slack"] = out["slack"].astype(bool)
+        out["saturated"] = out["saturated"].astype(np.int64)
+        return out
+
+
+def write_trace(path: Path, columns: dict[str, np.ndarray]) -> None:
+    """Write the columns to `path` (.npz) atomically: a kill leaves the old file or none."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez_compressed(f, **columns)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_trace(path: Path) -> dict[str, np.ndarray]:
+    """All columns of a trace file, loaded into memory (one episode)."""
+    with np.load(Path(path)) as data:
+        return {k: data[k] for k in data.files}

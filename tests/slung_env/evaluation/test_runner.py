@@ -1,0 +1,271 @@
+"""slung-eval run/report end to end: resumability, backends, memory, bad input."""
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+import tracemalloc
+from importlib.metadata import EntryPoint
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from slung_env.evaluation.cli import main
+from slung_env.evaluation.metrics import TIMING_METRICS
+from slung_env.evaluation.runner import run_study
+from slung_env.evaluation.store import EPISODES, RunDirectory, RunDirectoryError
+from slung_env.evaluation.study import parse_study
+from slung_env.evaluation.trace import STATE_COLUMNS, STEP_COLUMNS, read_trace
+
+TINY = [  # two controllers, one short maneuver, two seeds (the issue's tiny study)
+    "--controllers", "vi-ddp", "reference", "--maneuvers", "hover", "--seeds", "0", "1",
+    "--duration", "12", "--observation-mode", "synthetic",
+]  # fmt: skip
+NOT_COMPARABLE = {*TIMING_METRICS, "worker", "setup_s", "error"}
+
+
+def _table(directory: Path) -> dict[str, dict]:
+    """The finished episodes by key, without the wall-clock figures."""
+    rows = [json.loads(line) for line in (directory / EPISODES).read_text().splitlines()]
+    keys = [r["key"] for r in rows]
+    assert len(keys) == len(set(keys)), "an episode was written twice"
+    return {r["key"]: {k: v for k, v in r.items() if k not in NOT_COMPARABLE} for r in rows}
+
+
+def _equal_tables(a: dict, b: dict) -> None:
+    assert a.keys() == b.keys()
+    for key in a:
+        for field, value in a[key].items():
+            other = b[key][field]
+            same = value == other or (value != value and other != other)  # NaN == NaN
+            assert same, f"{key} {field}: {value!r} != {other!r}"
+
+
+def _study(**block):
+    base = {"controllers": ["reference"], "maneuvers": ["hover"], "seeds": [0],
+            "observation_mode": ["true"]}  # fmt: skip
+    return parse_study({"name": "t", "duration": 1.0, "block": [{**base, **block}]})
+
+
+def test_tiny_study_end_to_end_through_the_cli(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", *TINY, "--out", str(out), "--workers", "2", "--no-progress"]) == 0
+    assert "ran 4, 0 failed" in capsys.readouterr().out
+    table = _table(out)
+    assert len(table) == 4 and {r["controller"] for r in table.values()} == {"vi-ddp", "reference"}
+    for key, row in table.items():
+        assert row["completed"] and row["failure"] == "" and row["steps"] == 120
+        trace = read_trace(out / "traces" / f"{key}.npz")
+        assert set(trace) == set(STATE_COLUMNS) | set(STEP_COLUMNS)
+        assert trace["time"].shape == (121,) and trace["command"].shape == (120, 9)
+        assert np.all(np.isfinite(trace["load_position"]))
+    # the study, the versions and the seeds are in the run directory
+    study = json.loads((out / "study.json").read_text())
+    assert study["block"][0]["seeds"] == [0, 1]
+    assert {e["seed"] for e in json.loads((out / "plan.json").read_text())} == {0, 1}
+    assert json.loads((out / "versions.json").read_text())[0]["packages"]["numpy"]
+    # the report renders with every figure it names present and not empty
+    report = (out / "report" / "report.md").read_text()
+    figures = re.findall(r"\]\((figures/[^)]+\.png)\)", report)
+    assert len(figures) >= 5
+    for name in figures:
+        assert (out / "report" / name).stat().st_size > 10_000, name
+    assert (out / "report" / "report.html").stat().st_size > 1000
+    assert "| hover | vi-ddp | 2 |" in report and "The paper's numbers" in report
+    # the same study again resumes with nothing to do
+    assert main(["run", *TINY, "--out", str(out), "--no-progress", "--no-report"]) == 0
+    assert "resumed; 4 episodes, 4 were done, ran 0" in capsys.readouterr().out
+
+
+def test_serial_and_process_backends_give_the_same_results(tmp_path):
+    study = _study(controllers=["vi-ddp", "reference"], seeds=[0, 1, 2],
+                   observation_mode=["synthetic"])  # fmt: skip
+    study = parse_study({**study.to_dict(), "duration": 3.0})
+    run_study(study, tmp_path / "serial", backend="serial", progress=False)
+    run_study(study, tmp_path / "process", backend="process", workers=2, progress=False)
+    _equal_tables(_table(tmp_path / "serial"), _table(tmp_path / "process"))
+    for key in _table(tmp_path / "serial"):
+        a = read_trace(tmp_path / "serial" / "traces" / f"{key}.npz")
+        b = read_trace(tmp_path / "process" / "traces" / f"{key}.npz")
+        for column in STATE_COLUMNS:
+            np.testing.assert_array_equal(a[column], b[column], err_msg=column)
+
+
+def test_ray_backend_gives_the_same_results(tmp_path):
+    pytest.importorskip("ray")
+    study = parse_study({**_study(controllers=["vi-ddp", "reference"], seeds=[0, 1],
+                                  observation_mode=["synthetic"]).to_dict(),
+                         "duration": 2.0})  # fmt: skip
+    run_study(study, tmp_path / "serial", backend="serial", progress=False)
+    run_study(study, tmp_path / "ray", backend="ray", workers=2, progress=False)
+    _equal_tables(_table(tmp_path / "serial"), _table(tmp_path / "ray"))
+
+
+def test_a_killed_run_resumes_without_loss_or_duplicates(tmp_path):
+    args = ["run", "--controllers", "reference", "vi-ddp", "--maneuvers", "hover", "--seeds",
+            "0-3", "--duration", "6", "--observation-mode", "synthetic", "--backend", "serial",
+            "--no-report", "--no-progress"]  # fmt: skip
+    killed = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "slung_env.evaluation.cli", *args, "--out", str(killed)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    episodes = killed / EPISODES
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if episodes.is_file() and episodes.read_bytes().count(b"\n") >= 3:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, f"the run ended before it could be killed: {proc.stderr.read()}"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    proc.stderr.close()
+    done_before = episodes.read_bytes().count(b"\n")
+    assert 3 <= done_before < 8
+    assert main([*args, "--out", str(killed)]) == 0
+    main([*args, "--out", str(tmp_path / "whole")])
+    table = _table(killed)
+    assert len(table) == 8
+    _equal_tables(table, _table(tmp_path / "whole"))
+    assert not list((killed / "traces").glob("*.tmp"))
+
+
+def test_a_torn_last_row_is_cut_off_and_the_episode_rerun(tmp_path):
+    study = _study(seeds=[0, 1])
+    run_study(study, tmp_path, backend="serial", progress=False)
+    episodes = tmp_path / EPISODES
+    lines = episodes.read_bytes().splitlines(keepends=True)
+    episodes.write_bytes(lines[0] + lines[1][: len(lines[1]) // 2])  # killed mid-write
+    summary = run_study(study, tmp_path, backend="serial", progress=False)
+    assert (summary.already_done, summary.ran) == (1, 1)
+    assert len(_table(tmp_path)) == 2
+
+
+def test_memory_does_not_grow_with_the_number_of_episodes(tmp_path):
+    run_study(_study(seeds=[0]), tmp_path / "warm", backend="serial", progress=False)
+    peaks = []
+    for n in (5, 50):
+        tracemalloc.start()
+        run_study(_study(seeds=list(range(n))), tmp_path / f"n{n}", backend="serial",
+                  progress=False)  # fmt: skip
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+        assert len(_table(tmp_path / f"n{n}")) == n
+    # 10x the episodes: the same peak, up to the plan's few hundred bytes per episode
+    assert peaks[1] < peaks[0] + 45 * 2000, peaks
+
+
+def test_a_failing_controller_is_a_failed_episode_not_a_crashed_study(tmp_path, monkeypatch):
+    from slung_env import controllers
+    from slung_env.evaluation import study as study_module
+
+    registered = controllers.available_controllers()
+    broken = EntryPoint("broken", "tests.slung_env.evaluation.fake_controllers:Broken",
+                        controllers.ENTRY_POINT_GROUP)  # fmt: skip
+    fake = lambda: {**registered, "broken": broken}  # noqa: E731
+    monkeypatch.setattr(controllers, "available_controllers", fake)
+    monkeypatch.setattr(study_module, "available_controllers", fake)
+    study = _study(controllers=["broken", "reference"], seeds=[0])
+    study = parse_study({**study.to_dict(), "duration": 2.0})
+    summary = run_study(study, tmp_path, backend="serial", progress=False)
+    assert summary.failed == 1
+    rows = {r["controller"]: r for r in RunDirectory(tmp_path).rows()}
+    assert "non-finite" in rows["broken"]["failure"] or "not finite" in rows["broken"]["failure"]
+    assert rows["broken"]["steps"] == 5 and not rows["broken"]["completed"]
+    assert rows["reference"]["failure"] == "" and rows["reference"]["completed"]
+
+
+# ------------------------------------------------------------------------ bad input
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--controllers", "vi-dpp", "--maneuvers", "hover"], "unknown 'vi-dpp'; registered:"),
+        (["--controllers", "reference", "--maneuvers", "hovr"], "unknown 'hovr'; known: hover"),
+        (["--controllers", "reference", "--maneuvers", "hover", "--observation-mode", "camra"],
+         "observation_mode: unknown value 'camra'; allowed: camera, synthetic, true"),
+        (["--controllers", "reference", "--maneuvers", "hover", "--wind-speed", "-3"],
+         "wind_speed: must lie in [0.0, 30.0]"),
+        (["--controllers", "reference", "--maneuvers", "hover", "--latency", "slow"],
+         "latency: expected 'off', 'measured' or seconds"),
+        (["--controllers", "reference", "--maneuvers", "hover", "--navigation-errors", "maybe"],
+         "navigation_errors: expected true/false"),
+        (["--maneuvers", "hover"], "--controllers: needed"),
+        (["--study", "paper", "--seeds", "3"], "--seeds: give either --study or the matrix"),
+        (["--study", "nonexistent.toml"], "neither a file nor a built-in study"),
+    ],
+)  # fmt: skip
+def test_bad_flags_name_the_field_and_what_is_allowed(tmp_path, capsys, flags, message):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["run", *flags, "--out", str(tmp_path / "x")])
+    assert exit_info.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_a_study_file_with_a_typo_names_the_key(tmp_path, capsys):
+    path = tmp_path / "study.toml"
+    path.write_text('name = "s"\n[[block]]\ncontrolers = ["reference"]\nmaneuvers = ["hover"]\n')
+    with pytest.raises(SystemExit):
+        main(["run", "--study", str(path), "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert "study.toml: block 1" in err and "unknown key 'controlers'" in err
+    assert "did you mean 'controllers'?" in err
+    path.write_text('name = "s"\nduratoin = 3\n[[block]]\ncontrollers = ["reference"]\n')
+    with pytest.raises(SystemExit):
+        main(["run", "--study", str(path), "--out", str(tmp_path / "x")])
+    assert "unknown key 'duratoin' (did you mean 'duration'?)" in capsys.readouterr().err
+
+
+def test_a_yaml_study_file(tmp_path):
+    pytest.importorskip("yaml")
+    from slung_env.evaluation.study import load_study
+
+    path = tmp_path / "s.yaml"
+    path.write_text("name: y\nblock:\n  - controllers: [reference]\n    maneuvers: [circle]\n")
+    study = load_study(path)
+    assert study.name == "y" and study.blocks[0].maneuvers == ("circle",)
+
+
+def test_another_studys_directory_is_refused_unless_resume_or_overwrite(tmp_path):
+    run_study(_study(seeds=[0, 1]), tmp_path, backend="serial", progress=False)
+    bigger = _study(seeds=[0, 1, 2])
+    with pytest.raises(RunDirectoryError, match=r"another study .*differs in: block 1 \(seeds\)"):
+        run_study(bigger, tmp_path, backend="serial", progress=False)
+    summary = run_study(bigger, tmp_path, backend="serial", existing="resume", progress=False)
+    assert (summary.already_done, summary.ran) == (2, 1)
+    summary = run_study(bigger, tmp_path, backend="serial", existing="overwrite", progress=False)
+    assert (summary.already_done, summary.ran) == (0, 3)
+    assert len(_table(tmp_path)) == 3
+
+
+def test_a_directory_that_is_not_a_run_is_refused(tmp_path):
+    (tmp_path / "notes.txt").write_text("mine")
+    with pytest.raises(RunDirectoryError, match="not a slung-eval run directory"):
+        run_study(_study(), tmp_path, backend="serial", progress=False, existing="overwrite")
+    assert (tmp_path / "notes.txt").read_text() == "mine"
+
+
+def test_the_dt_axis_collapses_for_controllers_without_a_dt():
+    study = _study(controllers=["vi-ddp", "reference"], planner_dt=[0.1, 0.2])
+    specs = study.episodes()
+    assert sorted((s.controller, s.planner_dt) for s in specs) == [
+        ("reference", "default"), ("vi-ddp", 0.1), ("vi-ddp", 0.2)]  # fmt: skip
+
+
+def test_builtin_studies_parse():
+    from slung_env.evaluation.study import BUILTIN_STUDIES, load_study
+
+    for name in BUILTIN_STUDIES:
+        assert load_study(name).episodes()
+    paper = load_study("paper")
+    assert {"vi-ddp", "euler-ddp", "ppo", "reference"} <= set(paper.blocks[0].controllers)
+    assert set(paper.blocks[0].maneuvers) == {"hover", "waypoint", "circle"}
+
+
+def test_report_of_a_missing_directory_says_so(tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["report", str(tmp_path / "nothing")])
+    assert "not a slung-eval run directory" in capsys.readouterr().err
