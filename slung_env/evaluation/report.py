@@ -123,6 +123,8 @@ def fmt_mean_sd(rows: Sequence[Mapping], key: str) -> str:
     mean, sd, n = mean_sd(rows, key)
     if n == 0:
         return "-"
+    if sd <= 1e-9 * abs(mean):
+        sd = 0.0  # identical episodes up to round-off
     return fmt(mean) if n == 1 else f"{fmt(mean)} ± {fmt(sd, 2)}"
 
 
@@ -301,7 +303,8 @@ def paper_table(rows: Sequence[Mapping]) -> Table:
         here = f"{fmt_mean_sd(g, p.metric)} {p.unit}" if g else "not in this study"
         if g:
             modes = sorted({r["observation_mode"] for r in g})
-            here += f" ({len(g)} episodes, {'/'.join(modes)} sensing)"
+            episodes = "1 episode" if len(g) == 1 else f"{len(g)} episodes"
+            here += f" ({episodes}, {'/'.join(modes)} sensing)"
         out.append([p.what, p.paper, here, p.source])
     return Table(["result", "paper", "this benchmark", "source"], out)
 
@@ -345,7 +348,7 @@ def block_figures(
             c: read_trace(run.trace_path(firsts[(c,)]["key"]))
             for c in _ordered(k[0] for k in firsts)
         }
-        name = _figure_name(block, "comparison", *scene)
+        name = _figure_name(block, *scene, "all")
         any_row = next(iter(firsts.values()))
         figures.plot_maneuver_comparison(traces, label, out / name, _kick_times(any_row))
         cond = _condition_label(any_row)
