@@ -125,3 +125,15 @@ def test_the_contract_imports_neither_planners_nor_agents():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_slung_eval_bench_prints_and_writes_the_tables(tmp_path, capsys):
+    from slung_env.evaluation.cli import main
+
+    out = tmp_path / "bench.md"
+    assert main(["bench", "world", "--quick", "--no-progress", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "speed / 5 segments'" in printed and out.read_text().strip() == printed.strip()
+    with pytest.raises(SystemExit):
+        main(["bench", "wrold"])
+    assert "registered" in capsys.readouterr().err
