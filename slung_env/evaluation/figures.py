@@ -467,23 +467,11 @@ def plot_compute_histograms(
     )
     ax.axvline(paper_mean, color="0.35", lw=1.2)
     for label, v in data.items():
-        ax.hist(
-            v,
-            bins=bins,
-            weights=np.full(v.size, 1.0 / v.size),
-            histtype="stepfilled",
-            alpha=0.3,
-            color=controller_colour(label),
-        )
-        ax.hist(
-            v,
-            bins=bins,
-            weights=np.full(v.size, 1.0 / v.size),
-            histtype="step",
-            lw=1.5,
-            color=controller_colour(label),
-            label=f"{label}: mean {_g3(v.mean())} ms, sd {_g3(v.std())} ms (n={v.size})",
-        )
+        legend = f"{label}: mean {_g3(v.mean())} ms, sd {_g3(v.std())} ms (n={v.size})"
+        for style in ({"histtype": "stepfilled", "alpha": 0.3}, {"histtype": "step", "lw": 1.5,
+                                                                  "label": legend}):  # fmt: skip
+            weights = np.full(v.size, 1.0 / v.size)
+            ax.hist(v, bins=bins, weights=weights, color=controller_colour(label), **style)
     ax.axvline(period, color="black", ls="--", lw=1.2, label=f"guidance period {period:g} ms")
     ax.set_xscale("log")
     _plain_log_ticks(ax.xaxis)

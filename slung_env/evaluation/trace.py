@@ -25,8 +25,6 @@ steps between them (commands, rewards, compute times).
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -120,18 +118,9 @@ class TraceRecorder:
 
 def write_trace(path: Path, columns: dict[str, np.ndarray]) -> None:
     """Write the columns to `path` (.npz) atomically: a kill leaves the old file or none."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.stem, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **columns)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    from slung_env.evaluation.store import atomic_write
+
+    atomic_write(Path(path), lambda f: np.savez_compressed(f, **columns))
 
 
 def read_trace(path: Path) -> dict[str, np.ndarray]:
