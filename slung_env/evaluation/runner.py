@@ -227,7 +227,8 @@ def run_study(
     """Run every episode of `study` that `out` does not hold yet; see the module docstring."""
     if backend not in BACKENDS:
         raise ValueError(f"backend: unknown {backend!r}; allowed: {', '.join(BACKENDS)}")
-    workers = workers or max(1, len(os.sched_getaffinity(0)))
+    if workers is None:
+        workers = max(1, len(os.sched_getaffinity(0)))
     if workers < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
     run = RunDirectory(out)

@@ -1,0 +1,47 @@
+"""The README's main job: `slung-eval` with no arguments, and the claims it reports."""
+
+import json
+
+import numpy as np
+import pytest
+
+from slung_env.evaluation.cli import main
+
+
+@pytest.mark.slow
+def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["--no-progress"]) == 0  # `slung-eval`: the paper study into results/
+    assert "46 episodes, 0 were done, ran 46, 0 failed" in capsys.readouterr().out
+    rows = [json.loads(line) for line in open("results/episodes.jsonl")]
+    assert len(rows) == 46 and all(r["completed"] for r in rows)
+
+    def metric(name, **where):
+        values = [r[name] for r in rows if all(r[k] == v for k, v in where.items())]
+        assert values, where
+        return float(np.mean(values))
+
+    camera = {"observation_mode": "camera", "planner_dt": "default"}
+    # Sec. 7.1: the unoptimized follower keeps about a 12 ft swing 30 s after the 10 ft/s kick
+    assert 10.0 < metric("kick2_late_ft", controller="reference", maneuver="hover") < 15.0
+    # Sec. 7.2, Fig. 12: VI-DDP's steady-state error under 2.5 ft with navigation errors
+    assert metric("steady_max_ft", controller="vi-ddp", maneuver="hover", **camera) < 2.5
+    # Sec. 7.3, Fig. 18: negligible with error-free navigation
+    assert metric("steady_max_ft", controller="vi-ddp", observation_mode="true",
+                  maneuver="hover") < 0.1  # fmt: skip
+    for maneuver in ("hover", "waypoint", "circle"):
+        costs = {c: metric("cost", controller=c, maneuver=maneuver, **camera)
+                 for c in ("vi-ddp", "euler-ddp", "ppo", "reference")}  # fmt: skip
+        assert costs["vi-ddp"] < costs["ppo"] < costs["reference"], (maneuver, costs)
+        assert costs["vi-ddp"] < costs["euler-ddp"], (maneuver, costs)
+    # the dt study: Euler-DDP's tracking degrades with the knot spacing, VI-DDP's hardly
+    dt = {c: [metric("rmse_xy_ft", controller=c, planner_dt=d) for d in (0.05, 0.1, 0.2, 0.3)]
+          for c in ("vi-ddp", "euler-ddp")}  # fmt: skip
+    assert dt["vi-ddp"][-1] < 1.2 * dt["vi-ddp"][0]
+    assert dt["euler-ddp"][-1] > 1.5 * dt["euler-ddp"][0]
+    assert all(v < e for v, e in zip(dt["vi-ddp"], dt["euler-ddp"], strict=True))
+    report = open("results/report/report.md").read()
+    assert "VI vs Euler: the dt study" in report and "learning_curve_ppo.png" in report
+    # run again: the study is done, nothing reruns
+    assert main(["--no-progress", "--no-report"]) == 0
+    assert "resumed; 46 episodes, 46 were done, ran 0" in capsys.readouterr().out
