@@ -574,6 +574,7 @@ def plot_learning_curve(
     evaluations: Sequence[Mapping],
     path: Path | str,
     baselines: Mapping[str, float] | None = None,
+    label: str = "learner",
 ) -> Path:
     """Mean held-out return vs environment steps, with optional baseline returns as lines.
 
@@ -585,8 +586,10 @@ def plot_learning_curve(
         Where to write the PNG.
     baselines : mapping of str to float, optional
         Label -> mean return of a fixed controller (e.g. "reference"), horizontal lines.
+    label : str
+        The learner's name in the legend (and its colour).
     """
-    title = "Learning curve on held-out seeds"
+    title = f"{label}: learning curve on held-out seeds"
     rows = []
     for e in evaluations:
         step, ret = _finite_float(e.get("timesteps")), _finite_float(e.get("mean_return"))
@@ -601,7 +604,7 @@ def plot_learning_curve(
     fig, ax = plt.subplots(figsize=(8, 4.8))
     if rows:
         steps, ret, sd = np.array(sorted(rows)).T
-        ax.plot(steps, ret, "o-", color=controller_colour("ppo"), ms=4, label="learner")
+        ax.plot(steps, ret, "o-", color=controller_colour(label), ms=4, label=label)
         if np.isfinite(sd).any():
             sd = np.nan_to_num(sd)
             ax.fill_between(

@@ -7,7 +7,10 @@ with the number of episodes either. Writes DIR/report/report.md, report.html and
 
 from __future__ import annotations
 
+import csv
 import html
+import io
+import json
 import math
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -20,6 +23,7 @@ import numpy as np
 from slung_env.evaluation import figures
 from slung_env.evaluation.store import REPORT, RunDirectory, atomic_write_text
 from slung_env.evaluation.study import CONDITIONS, DEFAULT_DT, parse_study
+from slung_env.evaluation.study import Block as StudyBlock
 from slung_env.evaluation.trace import read_trace
 
 PAPER_CYCLE = (96.5, 16.7)  # [ms] mean, sd of the optimization cycle, Sec. 8 / Fig. 23
@@ -43,10 +47,10 @@ class Image:
     caption: str
 
 
-Block = tuple[str, Any]  # ("h1" | "h2" | "h3" | "p", str) | ("table", Table) | ("img", Image)
+Part = tuple[str, Any]  # ("h1" | "h2" | "h3" | "p", str) | ("table", Table) | ("img", Image)
 
 
-def to_markdown(doc: Iterable[Block]) -> str:
+def to_markdown(doc: Iterable[Part]) -> str:
     out = []
     for kind, item in doc:
         if kind in ("h1", "h2", "h3"):
@@ -63,7 +67,7 @@ def to_markdown(doc: Iterable[Block]) -> str:
     return "\n".join(out)
 
 
-def to_html(doc: Iterable[Block], title: str) -> str:
+def to_html(doc: Iterable[Part], title: str) -> str:
     e = html.escape
     body = []
     for kind, item in doc:
@@ -173,8 +177,9 @@ def _failures(rows: Sequence[Mapping]) -> str:
     return f"{len(failed)} / {slack}"
 
 
-def comparison_table(rows: Sequence[Mapping], varying: Sequence[str]) -> Table:
-    """One row per (maneuver, varying conditions, controller): mean ± sd over seeds."""
+def comparison_table(rows: Sequence[Mapping], varying: Sequence[str], block: StudyBlock) -> Table:
+    """One row per (maneuver, varying conditions, controller): mean ± sd over seeds, in the
+    block's order of maneuvers and condition values."""
     headers = ["maneuver", *varying, "controller", "episodes"]
     headers += [h for h, _ in SUMMARY_COLUMNS] + ["failures / slack events"]
     groups: dict[tuple, list[Mapping]] = defaultdict(list)
@@ -183,7 +188,12 @@ def comparison_table(rows: Sequence[Mapping], varying: Sequence[str]) -> Table:
     order = {c: i for i, c in enumerate(_ordered(r["controller"] for r in rows))}
 
     def sort_key(k):
-        return (k[0], *(str(x) for x in k[1:-1]), order[k[-1]])
+        # a collapsed axis ("default" planner dt of a controller without one) sorts first
+        values = (
+            block.conditions[c].index(v) if v in block.conditions[c] else -1
+            for c, v in zip(varying, k[1:-1], strict=True)
+        )
+        return (block.maneuvers.index(k[0]), *values, order[k[-1]])
 
     table_rows = []
     for key in sorted(groups, key=sort_key):
@@ -334,9 +344,9 @@ def _figure_name(*parts: Any) -> str:
 
 def block_figures(
     run: RunDirectory, rows: Sequence[Mapping], block: str, varying, out: Path, budget: list[int]
-) -> list[Block]:
+) -> list[Part]:
     """Comparison and paper-layout figures of one block (lowest seed of each group)."""
-    doc: list[Block] = []
+    doc: list[Part] = []
     with_trace = [r for r in rows if run.trace_path(r["key"]).is_file()]
     scenes = defaultdict(list)
     for r in with_trace:
@@ -388,7 +398,7 @@ def block_figures(
     return doc
 
 
-def compute_histogram(run: RunDirectory, rows: Sequence[Mapping], out: Path) -> list[Block]:
+def compute_histogram(run: RunDirectory, rows: Sequence[Mapping], out: Path) -> list[Part]:
     samples: dict[str, list[np.ndarray]] = defaultdict(list)
     kept: dict[str, int] = defaultdict(int)
     for r in rows:
@@ -425,7 +435,7 @@ def compute_histogram(run: RunDirectory, rows: Sequence[Mapping], out: Path) -> 
     return [("table", stats), ("img", Image("figures/compute_time.png", caption))]
 
 
-def dt_study(rows: Sequence[Mapping], out: Path) -> list[Block]:
+def dt_study(rows: Sequence[Mapping], out: Path) -> list[Part]:
     swept = [r for r in rows if r["planner_dt"] != DEFAULT_DT]
     if len({r["planner_dt"] for r in swept}) < 2:
         return []
@@ -472,13 +482,15 @@ def dt_study(rows: Sequence[Mapping], out: Path) -> list[Block]:
     return [("table", Table(headers, table_rows)), ("img", Image("figures/dt_study.png", caption))]
 
 
-def learning_curves(run: RunDirectory, out: Path) -> list[Block]:
-    doc: list[Block] = []
+def learning_curves(run: RunDirectory, out: Path) -> list[Part]:
+    doc: list[Part] = []
     for name, info in run.controller_info().items():
         evaluations = info.get("evaluations")
         if not evaluations:
             continue
-        path = figures.plot_learning_curve(evaluations, out / f"learning_curve_{name}.png")
+        path = figures.plot_learning_curve(
+            evaluations, out / f"learning_curve_{name}.png", label=name
+        )
         text = info.get("summary", "")
         doc.append(("p", f"{name}: {text}" if text else name))
         doc.append(
@@ -508,7 +520,7 @@ def write_report(directory: str | Path, html: bool = True) -> Path:
     fig_dir.mkdir(parents=True, exist_ok=True)
     versions = _last_versions(run)
     failed = [r for r in rows if r.get("failure")]
-    doc: list[Block] = [
+    doc: list[Part] = [
         ("h1", f"Slung-load benchmark: study '{study.name}'"),
         (
             "p",
@@ -563,7 +575,7 @@ def write_report(directory: str | Path, html: bool = True) -> Path:
         )
         if not block_rows:
             continue
-        doc.append(("table", comparison_table(block_rows, varying)))
+        doc.append(("table", comparison_table(block_rows, varying, block)))
         kicks = kick_table(block_rows)
         if kicks is not None:
             doc.append(("h3", "After the kicks"))
@@ -594,6 +606,14 @@ def write_report(directory: str | Path, html: bool = True) -> Path:
     if curves:
         doc.append(("h2", "Learning curves"))
         doc.extend(curves)
+    atomic_write_text(out / "episodes.csv", episodes_csv(rows))
+    doc.append(
+        (
+            "p",
+            "Every episode's row: episodes.csv (one column per metric); per-step "
+            "traces: ../traces/KEY.npz.",
+        )
+    )
     path = out / "report.md"
     atomic_write_text(path, to_markdown(doc))
     if html:
@@ -601,9 +621,19 @@ def write_report(directory: str | Path, html: bool = True) -> Path:
     return path
 
 
-def _last_versions(run: RunDirectory) -> str:
-    import json
+def episodes_csv(rows: Sequence[Mapping]) -> str:
+    """The rows as CSV, columns in order of first appearance (tracebacks left out)."""
+    columns = list(dict.fromkeys(k for r in rows for k in r if k != "error"))
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(columns)
+    for r in rows:
+        cells = [r.get(c, "") for c in columns]
+        writer.writerow([json.dumps(c) if isinstance(c, dict) else c for c in cells])
+    return buffer.getvalue()
 
+
+def _last_versions(run: RunDirectory) -> str:
     sessions = json.loads((run.path / "versions.json").read_text())
     v = sessions[-1]
     pkg = v["packages"].get("slung-load-benchmark")

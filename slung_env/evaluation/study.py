@@ -49,7 +49,7 @@ OBSERVATION_MODES = SENSING_MODES
 TURBULENCE_LEVELS = ("none", "light", "moderate", "severe")
 LATENCY_MODES = ("off", "measured")
 DEFAULT_DT = "default"
-BUILTIN_STUDIES = ("paper", "quick")
+BUILTIN_STUDIES = ("paper", "quick", "robustness")
 
 
 def _choice(allowed: Sequence[str]):

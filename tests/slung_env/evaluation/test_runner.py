@@ -269,3 +269,34 @@ def test_report_of_a_missing_directory_says_so(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["report", str(tmp_path / "nothing")])
     assert "not a slung-eval run directory" in capsys.readouterr().err
+
+
+def test_every_condition_reaches_the_episode_and_the_report(tmp_path):
+    study = _study(controllers=["vi-ddp", "reference"], wind_speed=[0.0, 8.0],
+                   latency=["off", 0.1], planner_dt=[0.1, 0.2])  # fmt: skip
+    study = parse_study({**study.to_dict(), "duration": 12.0})  # the 5 ft/s kick at 10 s
+    summary = run_study(study, tmp_path, backend="serial", progress=False)
+    assert summary.planned == 8 + 4  # the reference follower has no dt: its axis collapses
+    rows = list(RunDirectory(tmp_path).rows())
+
+    def rmse(**where):
+        (row,) = [r for r in rows if all(r[k] == v for k, v in where.items())]
+        return row["rmse_xy_m"]
+
+    calm = {"wind_speed": 0.0, "latency": "off"}
+    assert rmse(controller="reference", **calm) != rmse(controller="reference", wind_speed=8.0,
+                                                         latency="off")  # fmt: skip
+    for dt in (0.1, 0.2):
+        vi = {"controller": "vi-ddp", "planner_dt": dt}
+        assert rmse(**vi, **calm) != rmse(**vi, wind_speed=0.0, latency=0.1)
+    assert rmse(controller="vi-ddp", planner_dt=0.1, **calm) != rmse(
+        controller="vi-ddp", planner_dt=0.2, **calm
+    )
+    from slung_env.evaluation.report import write_report
+
+    report = write_report(tmp_path).read_text()
+    assert "| maneuver | wind_speed | planner_dt | latency | controller |" in report
+    assert "| hover | 0 | default | off | reference | 1 |" in report
+    assert "VI vs Euler: the dt study" in report
+    csv_lines = (tmp_path / "report" / "episodes.csv").read_text().splitlines()
+    assert len(csv_lines) == 13 and csv_lines[0].startswith("key,controller,maneuver,seed")
