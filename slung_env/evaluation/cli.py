@@ -162,6 +162,9 @@ def main(argv: list[str] | None = None) -> int:
         return _bench(args)
     except ValueError as err:
         parser.exit(2, f"slung-eval: error: {err}\n")
+    except KeyboardInterrupt:
+        parser.exit(130, "slung-eval: interrupted; the finished episodes are saved, rerun the "
+                    "same command to resume\n")  # fmt: skip
 
 
 if __name__ == "__main__":

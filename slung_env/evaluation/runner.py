@@ -168,8 +168,11 @@ def _process(items: Iterable[dict[str, Any]], workers: int, address: str | None)
         first = next(iter(done))
         return first.result(), [f for f in pending if f is not first]
 
-    with cf.ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init) as pool:
+    pool = cf.ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
+    try:
         yield from _bounded(items, lambda s: pool.submit(run_episode, s), wait_one, 2 * workers)
+    finally:  # on Ctrl-C too: drop what has not started; the finished episodes are saved
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _ray(items: Iterable[dict[str, Any]], workers: int, address: str | None):

@@ -132,6 +132,27 @@ def test_a_killed_run_resumes_without_loss_or_duplicates(tmp_path):
     assert not list((killed / "traces").glob("*.tmp"))
 
 
+def test_ctrl_c_stops_the_worker_pool_and_keeps_what_finished(tmp_path):
+    args = ["run", "--controllers", "reference", "vi-ddp", "--maneuvers", "hover", "--seeds",
+            "0-3", "--duration", "6", "--observation-mode", "synthetic", "--workers", "2",
+            "--no-report", "--no-progress", "--out", str(tmp_path)]  # fmt: skip
+    cmd = [sys.executable, "-m", "slung_env.evaluation.cli", *args]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    episodes = tmp_path / EPISODES
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if episodes.is_file() and episodes.read_bytes().count(b"\n") >= 1:
+            break
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "rerun the same command to resume" in err, err
+    done = episodes.read_bytes().count(b"\n")
+    assert 1 <= done < 8
+    assert main(args) == 0
+    assert len(_table(tmp_path)) == 8
+
+
 def test_a_torn_last_row_is_cut_off_and_the_episode_rerun(tmp_path):
     study = _study(seeds=[0, 1])
     run_study(study, tmp_path, backend="serial", progress=False)
