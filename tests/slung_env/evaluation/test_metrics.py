@@ -140,3 +140,10 @@ def test_metrics_do_not_depend_on_where_the_hover_is(shift, amplitude):
                 "estimate_rmse_xy_ft", "steady_rms_ft"):  # fmt: skip
         assert b[key] == pytest.approx(a[key], abs=1e-9 * (1 + max(map(abs, shift))))
     assert a["rmse_xy_m"] <= a["max_error_xy_m"] + 1e-12
+
+
+def test_an_episode_that_recorded_nothing_gives_nan_not_an_exception():
+    empty = {k: v[:0] for k, v in synthetic_trace(lambda t: np.zeros_like(t)).items()}
+    m = _metrics(empty, kicks=[10.0])
+    assert m["steps"] == 0 and m["duration_s"] == 0 and m["kicks"] == 0
+    assert math.isnan(m["rmse_xy_m"]) and math.isnan(m["compute_mean_ms"])
