@@ -13,7 +13,7 @@ import io
 import json
 import math
 from collections import defaultdict
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -26,7 +26,7 @@ from slung_env.evaluation.study import CONDITIONS, DEFAULT_DT, parse_study
 from slung_env.evaluation.study import Block as StudyBlock
 from slung_env.evaluation.trace import read_trace
 
-PAPER_CYCLE = (96.5, 16.7)  # [ms] mean, sd of the optimization cycle, Sec. 8 / Fig. 23
+PAPER_CYCLE = (1e3 * figures.PAPER_CYCLE_MEAN, 1e3 * figures.PAPER_CYCLE_STD)  # [ms] Fig. 23
 MAX_EPISODE_FIGURES = 24  # paper-layout figures per report; the rest are in the traces
 HISTOGRAM_SAMPLES = 100_000  # per controller: compute times kept for the Fig. 23 histogram
 CONTROLLER_ORDER = ("vi-ddp", "euler-ddp", "ppo", "reference")
@@ -296,7 +296,7 @@ PAPER_RESULTS = (
     ),
     PaperResult(
         "VI-DDP optimization cycle (mean ± sd)",
-        f"{PAPER_CYCLE[0]} ± {PAPER_CYCLE[1]} ms (Core i7, 2013)",
+        f"{PAPER_CYCLE[0]:.1f} ± {PAPER_CYCLE[1]:.1f} ms (Core i7, 2013)",
         "Sec. 8, Fig. 23",
         {"controller": "vi-ddp"},
         "compute_mean_ms",
@@ -322,13 +322,13 @@ def paper_table(rows: Sequence[Mapping]) -> Table:
 # ------------------------------------------------------------------------ figures
 
 
-def _first_per(rows: Sequence[Mapping], key: Callable[[Mapping], tuple]) -> dict[tuple, Mapping]:
-    """The lowest-seed finished row of every group."""
-    best: dict[tuple, Mapping] = {}
+def _lowest_seed(rows: Sequence[Mapping]) -> dict[str, Mapping]:
+    """Per controller, its finished row with the lowest seed."""
+    best: dict[str, Mapping] = {}
     for r in rows:
-        k = key(r)
-        if k not in best or r["seed"] < best[k]["seed"]:
-            best[k] = r
+        c = r["controller"]
+        if c not in best or r["seed"] < best[c]["seed"]:
+            best[c] = r
     return best
 
 
@@ -352,12 +352,9 @@ def block_figures(
     for r in with_trace:
         scenes[(r["maneuver"], *(str(r[c]) for c in varying))].append(r)
     for scene, group in sorted(scenes.items()):
-        firsts = _first_per(group, lambda r: (r["controller"],))
+        firsts = _lowest_seed(group)
         label = ", ".join(scene)
-        traces = {
-            c: read_trace(run.trace_path(firsts[(c,)]["key"]))
-            for c in _ordered(k[0] for k in firsts)
-        }
+        traces = {c: read_trace(run.trace_path(firsts[c]["key"])) for c in _ordered(firsts)}
         name = _figure_name(block, *scene, "all")
         any_row = next(iter(firsts.values()))
         figures.plot_maneuver_comparison(traces, label, out / name, _kick_times(any_row))
@@ -373,8 +370,8 @@ def block_figures(
             )
         )
         del traces
-        for c in _ordered(k[0] for k in firsts):
-            r = firsts[(c,)]
+        for c in _ordered(firsts):
+            r = firsts[c]
             if budget[0] <= 0:
                 break
             budget[0] -= 1
@@ -412,9 +409,7 @@ def compute_histogram(run: RunDirectory, rows: Sequence[Mapping], out: Path) -> 
     if not samples:
         return []
     merged = {c: np.concatenate(samples[c]) for c in _ordered(samples)}
-    figures.plot_compute_histograms(
-        merged, out / "compute_time.png", PAPER_CYCLE[0] / 1e3, PAPER_CYCLE[1] / 1e3
-    )
+    figures.plot_compute_histograms(merged, out / "compute_time.png")
     stats = Table(
         ["controller", "calls", "mean [ms]", "sd [ms]", "median [ms]", "p99 [ms]", "max [ms]"],
         [
@@ -430,7 +425,7 @@ def compute_histogram(run: RunDirectory, rows: Sequence[Mapping], out: Path) -> 
     )
     caption = (
         "Fig. 23 (a): wall time of each controller call, all episodes; the paper's VI-DDP "
-        f"cycle was {PAPER_CYCLE[0]} ± {PAPER_CYCLE[1]} ms"
+        f"cycle was {PAPER_CYCLE[0]:.1f} ± {PAPER_CYCLE[1]:.1f} ms"
     )
     return [("table", stats), ("img", Image("figures/compute_time.png", caption))]
 
