@@ -321,3 +321,15 @@ def test_every_condition_reaches_the_episode_and_the_report(tmp_path):
     assert "VI vs Euler: the dt study" in report
     csv_lines = (tmp_path / "report" / "episodes.csv").read_text().splitlines()
     assert len(csv_lines) == 13 and csv_lines[0].startswith("key,controller,maneuver,seed")
+
+
+def test_the_evaluation_package_imports_neither_planners_nor_agents():
+    """DESIGN.md layering: controllers and benchmarks come through entry points only."""
+    names = ("cli", "runner", "report", "study", "metrics", "store", "trace", "figures", "bench")
+    modules = ", ".join(f"slung_env.evaluation.{m}" for m in names)
+    code = (
+        f"import sys, {modules}\n"
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('planners', 'agents'))\n"
+        "assert not bad, bad\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
