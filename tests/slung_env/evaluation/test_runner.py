@@ -105,20 +105,26 @@ def test_ray_backend_gives_the_same_results(tmp_path):
     _equal_tables(_table(tmp_path / "serial"), _table(tmp_path / "ray"))
 
 
+def _run_until_rows(args: list[str], episodes: Path, rows: int) -> subprocess.Popen:
+    """Start `slung-eval args` in a subprocess; return once `episodes` holds `rows` rows."""
+    cmd = [sys.executable, "-m", "slung_env.evaluation.cli", *args]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if episodes.is_file() and episodes.read_bytes().count(b"\n") >= rows:
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, f"the run ended before it could be stopped: {proc.stderr.read()}"
+    return proc
+
+
 def test_a_killed_run_resumes_without_loss_or_duplicates(tmp_path):
     args = ["run", "--controllers", "reference", "vi-ddp", "--maneuvers", "hover", "--seeds",
             "0-3", "--duration", "6", "--observation-mode", "synthetic", "--backend", "serial",
             "--no-report", "--no-progress"]  # fmt: skip
     killed = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "slung_env.evaluation.cli", *args, "--out", str(killed)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = _run_until_rows([*args, "--out", str(killed)], killed / EPISODES, 3)
     episodes = killed / EPISODES
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if episodes.is_file() and episodes.read_bytes().count(b"\n") >= 3:
-            break
-        time.sleep(0.02)
-    assert proc.poll() is None, f"the run ended before it could be killed: {proc.stderr.read()}"
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     proc.stderr.close()
@@ -136,14 +142,8 @@ def test_ctrl_c_stops_the_worker_pool_and_keeps_what_finished(tmp_path):
     args = ["run", "--controllers", "reference", "vi-ddp", "--maneuvers", "hover", "--seeds",
             "0-3", "--duration", "6", "--observation-mode", "synthetic", "--workers", "2",
             "--no-report", "--no-progress", "--out", str(tmp_path)]  # fmt: skip
-    cmd = [sys.executable, "-m", "slung_env.evaluation.cli", *args]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     episodes = tmp_path / EPISODES
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if episodes.is_file() and episodes.read_bytes().count(b"\n") >= 1:
-            break
-        time.sleep(0.02)
+    proc = _run_until_rows(args, episodes, 1)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "rerun the same command to resume" in err, err
