@@ -140,9 +140,6 @@ class RunDirectory:
             raise RunDirectoryError(f"{self.path}: not a slung-eval run directory (no {STUDY})")
         return json.loads((self.path / STUDY).read_text())
 
-    def plan(self) -> list[dict[str, Any]]:
-        return json.loads((self.path / PLAN).read_text())
-
     def prepare(self, study: Study, existing: ExistingPolicy = "refuse") -> str:
         """Create the directory for `study` or take up the one there.
 

@@ -138,10 +138,6 @@ class EpisodeSpec:
         canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
         return "ep-" + hashlib.sha1(canonical.encode()).hexdigest()[:16]
 
-    @property
-    def conditions(self) -> dict[str, Any]:
-        return {name: getattr(self, name) for name in CONDITIONS}
-
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
         d["controller_options"] = dict(self.controller_options)
