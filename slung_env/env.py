@@ -337,7 +337,9 @@ class SlungLoadEnv(gym.Env):
         }
         truncated = not terminated and self._truth.time >= self.task.episode_length - 1e-9
         info["frames"], info["detections"] = self._sensed.frames, self._sensed.detections
-        info["detection"] = self._sensed.detection  # last measured unit vector (body) or None
+        # the last applied measurement, camera -> lid unit vector (body); zeros before any
+        detection = self._sensed.detection
+        info["detection"] = np.zeros(3) if detection is None else np.array(detection)
         info["compute_time"] = self._compute_time  # charged for this step (charge_latency)
         return self._observation(self._sensed), reward, terminated, truncated, info
 

@@ -185,14 +185,38 @@ def _rk4(x, a, dt, length, g, exact, substeps):  # pragma: no cover - numba
 
 
 @njit(cache=True)
+def cholesky_lower(P, L):  # pragma: no cover - numba
+    """L (n, n) <- the lower Cholesky factor of P (n, n); False (L partial) if P is not
+    finite positive definite. No exception, so compiled batch loops can go on."""
+    n = P.shape[0]
+    for j in range(n):
+        total = P[j, j]
+        for k in range(j):
+            total -= L[j, k] * L[j, k]
+        if not total > 0.0:  # also catches NaN
+            return False
+        L[j, j] = np.sqrt(total)
+        for i in range(j + 1, n):
+            total = P[i, j]
+            for k in range(j):
+                total -= L[i, k] * L[j, k]
+            L[i, j] = total / L[j, j]
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@njit(cache=True)
 def _predict_ticks(
     x, chol, accelerations, dt, Q, Wm, Wc, scale, length, g, exact, substeps, xs, Ps
 ):  # pragma: no cover - numba
     """The UKF predict of `UnscentedKalmanFilter.predict` with the swing model, for every
     row of accelerations (k, 3), compiled. Writes xs (k, 4) and Ps (k, 4, 4); returns False
-    if a covariance stops being finite (the caller then falls back to the checked path)."""
+    if a covariance stops being finite or positive definite (the caller then falls back to
+    the checked path, or fails the episode)."""
     n = x.shape[0]
     sigmas = np.empty((2 * n + 1, n))
+    chol = chol.copy()
     for k in range(accelerations.shape[0]):
         for j in range(n):
             sigmas[0, j] = x[j]
@@ -206,12 +230,121 @@ def _predict_ticks(
         d = propagated - x
         P = (d.T * Wc) @ d + Q
         P = 0.5 * (P + P.T)
-        if not np.all(np.isfinite(P)):
+        if not cholesky_lower(P, chol):
             return False
-        chol = np.linalg.cholesky(P)
         xs[k] = x
         Ps[k] = P
     return True
+
+
+@njit(cache=True)
+def _forward(L, b, out):  # pragma: no cover - numba
+    """out <- L^-1 b for lower-triangular L (n, n) and b (n, m)."""
+    n = L.shape[0]
+    for c in range(b.shape[1]):
+        for i in range(n):
+            total = b[i, c]
+            for k in range(i):
+                total -= L[i, k] * out[k, c]
+            out[i, c] = total / L[i, i]
+
+
+@njit(cache=True)
+def _backward(L, b, out):  # pragma: no cover - numba
+    """out <- L^-T b for lower-triangular L (n, n) and b (n, m)."""
+    n = L.shape[0]
+    for c in range(b.shape[1]):
+        for i in range(n - 1, -1, -1):
+            total = b[i, c]
+            for k in range(i + 1, n):
+                total -= L[k, i] * out[k, c]
+            out[i, c] = total / L[i, i]
+
+
+@njit(cache=True)
+def swing_update(
+    x, P, u, body_to_ned, hook_offset, camera_offset, length, Wm, Wc, scale, R, x_out, P_out
+):  # pragma: no cover - numba
+    """`LoadEstimator.update` compiled: the UKF update of the swing state with one camera
+    unit vector u (3,) (body), eq. 60 in the tangent chart at u, Joseph form.
+
+    x (4,), P (4, 4) the prior; body_to_ned (3, 3) of the navigation attitude; offsets (3,)
+    [m] body; Wm, Wc, scale of the sigma points; R (2, 2). Writes x_out, P_out; returns
+    (ok, nis); not ok (nothing written) if a covariance is not positive definite or a
+    value not finite. Equal to the generic `UnscentedKalmanFilter.update` (tested).
+    """
+    n, m = 4, 2
+    chol = np.empty((n, n))
+    if not cholesky_lower(P, chol):
+        return False, np.nan
+    # tangent basis at u (`tangent_basis`)
+    e1 = np.array([1.0 - u[0] * u[0], -u[0] * u[1], -u[0] * u[2]])
+    if np.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2) < 0.4:
+        e1 = np.array([-u[1] * u[0], 1.0 - u[1] * u[1], -u[1] * u[2]])
+    ne = np.sqrt(e1[0] ** 2 + e1[1] ** 2 + e1[2] ** 2)
+    e1 /= ne
+    e2 = np.array(
+        [u[1] * e1[2] - u[2] * e1[1], u[2] * e1[0] - u[0] * e1[2], u[0] * e1[1] - u[1] * e1[0]]
+    )
+    points = 2 * n + 1
+    sigmas = np.empty((points, n))
+    for j in range(n):
+        sigmas[0, j] = x[j]
+    for i in range(n):
+        for j in range(n):
+            offset = scale * chol[j, i]
+            sigmas[1 + i, j] = x[j] + offset
+            sigmas[1 + n + i, j] = x[j] - offset
+    Z = np.empty((points, m))
+    for p in range(points):
+        th, ph = sigmas[p, 0], sigmas[p, 1]
+        cp = np.cos(ph)
+        dn0, dn1, dn2 = length * (np.sin(th) * cp), length * np.sin(ph), length * (np.cos(th) * cp)
+        d = np.empty(3)
+        for j in range(3):
+            d[j] = dn0 * body_to_ned[0, j] + dn1 * body_to_ned[1, j] + dn2 * body_to_ned[2, j]
+            d[j] += hook_offset[j] - camera_offset[j]
+        nd = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+        v0, v1, v2 = d[0] / nd, d[1] / nd, d[2] / nd
+        t0 = v0 * e1[0] + v1 * e1[1] + v2 * e1[2]
+        t1 = v0 * e2[0] + v1 * e2[1] + v2 * e2[2]
+        s = np.sqrt(t0 * t0 + t1 * t1)
+        c = v0 * u[0] + v1 * u[1] + v2 * u[2]
+        k = np.arctan2(s, c) / max(s, 1e-300) if s > 1e-12 else 1.0
+        Z[p, 0], Z[p, 1] = t0 * k, t1 * k
+    z_hat = Wm @ Z
+    r = Z - z_hat
+    dx = sigmas - x
+    S = (r.T * Wc) @ r + R
+    S = 0.5 * (S + S.T)
+    Pxz = (dx.T * Wc) @ r  # (n, m)
+    chol_S = np.empty((m, m))
+    if not cholesky_lower(S, chol_S):
+        return False, np.nan
+    tmp, KT = np.empty((m, n)), np.empty((m, n))
+    _forward(chol_S, np.ascontiguousarray(Pxz.T), tmp)
+    _backward(chol_S, tmp, KT)
+    K = KT.T  # Pxz S^-1
+    y = -z_hat
+    tmp2, HT = np.empty((n, m)), np.empty((n, m))
+    _forward(chol, Pxz, tmp2)
+    _backward(chol, tmp2, HT)  # P^-1 Pxz
+    H = HT.T
+    R_eff = S - Pxz.T @ HT
+    R_eff = 0.5 * (R_eff + R_eff.T)
+    A = np.eye(n) - K @ H
+    P_new = A @ P @ A.T + K @ R_eff @ K.T
+    P_new = 0.5 * (P_new + P_new.T)
+    if not cholesky_lower(P_new, chol):
+        return False, np.nan
+    x_new = x + K @ y
+    if not np.all(np.isfinite(x_new)):
+        return False, np.nan
+    w = np.empty((m, 1))
+    _forward(chol_S, y.reshape(m, 1), w)
+    x_out[:] = x_new
+    P_out[:, :] = P_new
+    return True, w[0, 0] ** 2 + w[1, 0] ** 2
 
 
 def swing_dynamics(
@@ -504,26 +637,22 @@ class LoadEstimator:
         f, p = self.filter, self.params
         xs = np.empty((a.shape[0], STATE_SIZE))
         Ps = np.empty((a.shape[0], STATE_SIZE, STATE_SIZE))
-        ok = False
-        try:
-            ok = _predict_ticks(
-                f.x,
-                np.linalg.cholesky(f.P),
-                a,
-                dt,
-                f.Q,
-                f.points.Wm,
-                f.points.Wc,
-                f.points._scale,
-                p.length,
-                p.gravity,
-                self._exact,
-                p.substeps,
-                xs,
-                Ps,
-            )
-        except np.linalg.LinAlgError:
-            ok = False
+        ok = _predict_ticks(
+            f.x,
+            np.linalg.cholesky(f.P),
+            a,
+            dt,
+            f.Q,
+            f.points.Wm,
+            f.points.Wc,
+            f.points._scale,
+            p.length,
+            p.gravity,
+            self._exact,
+            p.substeps,
+            xs,
+            Ps,
+        )
         if not ok:
             for k, row in enumerate(a):
                 self.predict(row, dt)

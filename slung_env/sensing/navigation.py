@@ -37,14 +37,15 @@ estimate aside (see `slung_env.sensing.load_estimator`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba import njit
 
 from slung_env._validation import vector3
 from slung_env.frames import quaternion_to_matrix
-
-_E_Z = np.array([0.0, 0.0, 1.0])  # NED down
+from slung_env.sim.rigid_body import quat_to_matrix
 
 
 @dataclass(frozen=True)
@@ -125,30 +126,86 @@ class NavigationErrors:
     accelerometer_bias: np.ndarray
 
 
-def _rotvec_to_quaternion(v: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(v))
-    if angle == 0.0:
-        return np.array([1.0, 0.0, 0.0, 0.0])
-    return np.concatenate(([np.cos(0.5 * angle)], np.sin(0.5 * angle) / angle * v))
-
-
-def _quaternion_multiply(p: np.ndarray, q: np.ndarray) -> np.ndarray:
-    pw, px, py, pz = p
-    qw, qx, qy, qz = q
-    return np.array(
-        [
-            pw * qw - px * qx - py * qy - pz * qz,
-            pw * qx + px * qw + py * qz - pz * qy,
-            pw * qy - px * qz + py * qw + pz * qx,
-            pw * qz + px * qy - py * qx + pz * qw,
-        ]
-    )
-
-
 def _readonly(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=np.float64)
     a.setflags(write=False)
     return a
+
+
+ERROR_NAMES = ("position", "velocity", "attitude")  # the rows of the compiled error state
+
+
+@njit(cache=True)
+def navigation_step(
+    errors,
+    bias,
+    sigma,
+    tau,
+    noise_density,
+    gravity,
+    rng,
+    position,
+    velocity,
+    acceleration,
+    attitude,
+    dt,
+    out_position,
+    out_velocity,
+    out_acceleration,
+    out_attitude,
+):  # pragma: no cover - numba
+    """Advance the errors by dt [s] and write the navigation solution (module docstring).
+
+    errors : (3, 3) rows position [m], velocity [m/s], attitude [rad] (updated in place);
+    bias : (3,) [m/s^2] body; sigma : (3, 3) their stationary sigmas; tau : (3,) [s];
+    rng : numpy Generator (3 x 3 then 3 standard normals, the order of the Python
+    reference). Truth: position, velocity, acceleration (3,) NED, attitude (4,) body -> NED.
+    """
+    for row in range(3):
+        phi = math.exp(-dt / tau[row])
+        for j in range(3):
+            errors[row, j] = (
+                phi * errors[row, j]
+                + sigma[row, j] * math.sqrt(1.0 - phi * phi) * rng.standard_normal()
+            )
+    n = math.sqrt(attitude[0] ** 2 + attitude[1] ** 2 + attitude[2] ** 2 + attitude[3] ** 2)
+    qw, qx, qy, qz = attitude[0] / n, attitude[1] / n, attitude[2] / n, attitude[3] / n
+    e0, e1, e2 = errors[2, 0], errors[2, 1], errors[2, 2]
+    angle = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    if angle == 0.0:
+        pw, px, py, pz = 1.0, 0.0, 0.0, 0.0
+    else:
+        k = math.sin(0.5 * angle) / angle
+        pw, px, py, pz = math.cos(0.5 * angle), k * e0, k * e1, k * e2
+    hw = pw * qw - px * qx - py * qy - pz * qz
+    hx = pw * qx + px * qw + py * qz - pz * qy
+    hy = pw * qy - px * qz + py * qw + pz * qx
+    hz = pw * qz + px * qy - py * qx + pz * qw
+    nh = math.sqrt(hw * hw + hx * hx + hy * hy + hz * hz)
+    out_attitude[0], out_attitude[1] = hw / nh, hx / nh
+    out_attitude[2], out_attitude[3] = hy / nh, hz / nh
+    C = np.empty((3, 3))
+    C_hat = np.empty((3, 3))
+    quat_to_matrix(attitude, C)
+    quat_to_matrix(out_attitude, C_hat)
+    specific = np.empty(3)  # body: C^T (a - g e_z) + b
+    for i in range(3):
+        specific[i] = (
+            C[0, i] * acceleration[0]
+            + C[1, i] * acceleration[1]
+            + C[2, i] * (acceleration[2] - gravity)
+            + bias[i]
+        )
+    scale = noise_density / math.sqrt(dt)
+    for i in range(3):
+        noise = scale * rng.standard_normal()
+        out_acceleration[i] = (
+            (C_hat[i, 0] * specific[0] + C_hat[i, 1] * specific[1] + C_hat[i, 2] * specific[2])
+            + (gravity if i == 2 else 0.0)
+            + noise
+        )
+        out_position[i] = position[i] + errors[0, i]
+        out_velocity[i] = velocity[i] + errors[1, i]
 
 
 class NavigationSolution:
@@ -166,18 +223,19 @@ class NavigationSolution:
             raise ValueError(f"params: must be a NavigationErrorParams, got {params!r}")
         self.params = params
         p = params
-        self._sigma = {
-            "position": np.full(3, p.position_sigma),
-            "velocity": np.full(3, p.velocity_sigma),
-            "attitude": np.array([p.tilt_sigma, p.tilt_sigma, p.heading_sigma]),
-        }
-        self._tau = {
-            "position": p.position_correlation_time,
-            "velocity": p.velocity_correlation_time,
-            "attitude": p.attitude_correlation_time,
-        }
-        self._errors = {name: np.zeros(3) for name in self._sigma}
-        self._bias = np.zeros(3)
+        # rows in ERROR_NAMES order: position [m], velocity [m/s], attitude [rad]
+        self.sigma = np.array(
+            [
+                np.full(3, p.position_sigma),
+                np.full(3, p.velocity_sigma),
+                [p.tilt_sigma, p.tilt_sigma, p.heading_sigma],
+            ]
+        )
+        self.tau = np.array(
+            [p.position_correlation_time, p.velocity_correlation_time, p.attitude_correlation_time]
+        )
+        self.error_state = np.zeros((3, 3))  # (3, 3), rows as sigma; updated in place
+        self.bias = np.zeros(3)  # [m/s^2] body
         if not isinstance(rng, np.random.Generator):
             raise ValueError(f"rng: must be a numpy.random.Generator, got {rng!r}")
         self.reset(rng)
@@ -193,18 +251,18 @@ class NavigationSolution:
             self._rng = rng
         if not self.params.enabled:
             return
-        for name, sigma in self._sigma.items():
-            self._errors[name] = sigma * self._rng.standard_normal(3)
-        self._bias = self.params.accelerometer_bias_sigma * self._rng.standard_normal(3)
+        for row in range(len(ERROR_NAMES)):
+            self.error_state[row] = self.sigma[row] * self._rng.standard_normal(3)
+        self.bias[:] = self.params.accelerometer_bias_sigma * self._rng.standard_normal(3)
 
     @property
     def errors(self) -> NavigationErrors:
         """The current error state (zeros in error-free mode)."""
         return NavigationErrors(
-            position=_readonly(self._errors["position"]),
-            velocity=_readonly(self._errors["velocity"]),
-            attitude=_readonly(self._errors["attitude"]),
-            accelerometer_bias=_readonly(self._bias),
+            position=_readonly(self.error_state[0]),
+            velocity=_readonly(self.error_state[1]),
+            attitude=_readonly(self.error_state[2]),
+            accelerometer_bias=_readonly(self.bias),
         )
 
     def measure(
@@ -233,7 +291,7 @@ class NavigationSolution:
         vel = vector3("truth_velocity", truth_velocity)
         acc = vector3("truth_acceleration", truth_acceleration)
         try:
-            C = quaternion_to_matrix(truth_attitude)
+            quaternion_to_matrix(truth_attitude)
         except ValueError:
             raise ValueError(
                 f"truth_attitude: must be a finite nonzero (4,) quaternion, got {truth_attitude!r}"
@@ -243,25 +301,29 @@ class NavigationSolution:
             raise ValueError(f"dt: must be a finite number > 0 [s], got {dt!r}")
         if not self.params.enabled:
             return NavigationEstimate(_readonly(pos), _readonly(vel), _readonly(acc), _readonly(q))
-        q /= np.linalg.norm(q)
-        rng = self._rng
-        for name, sigma in self._sigma.items():
-            phi = np.exp(-dt / self._tau[name])
-            self._errors[name] = phi * self._errors[name] + sigma * np.sqrt(
-                1.0 - phi * phi
-            ) * rng.standard_normal(3)
-        eps = self._errors["attitude"]
-        q_err = _rotvec_to_quaternion(eps)
-        q_hat = _quaternion_multiply(q_err, q)
-        q_hat /= np.linalg.norm(q_hat)
-        C_hat = quaternion_to_matrix(q_hat)
-        g = self.params.gravity
-        specific_force_body = C.T @ (acc - g * _E_Z) + self._bias
-        noise = self.params.acceleration_noise_density / np.sqrt(dt) * rng.standard_normal(3)
-        acc_hat = C_hat @ specific_force_body + g * _E_Z + noise
+        out = np.empty((3, 3)), np.empty(4)
+        p = self.params
+        navigation_step(
+            self.error_state,
+            self.bias,
+            self.sigma,
+            self.tau,
+            p.acceleration_noise_density,
+            p.gravity,
+            self._rng,
+            pos,
+            vel,
+            acc,
+            q,
+            float(dt),
+            out[0][0],
+            out[0][1],
+            out[0][2],
+            out[1],
+        )
         return NavigationEstimate(
-            position=_readonly(pos + self._errors["position"]),
-            velocity=_readonly(vel + self._errors["velocity"]),
-            acceleration=_readonly(acc_hat),
-            attitude=_readonly(q_hat),
+            position=_readonly(out[0][0]),
+            velocity=_readonly(out[0][1]),
+            acceleration=_readonly(out[0][2]),
+            attitude=_readonly(out[1]),
         )

@@ -24,11 +24,13 @@ Measurement modes:
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+from numba import njit
 
 from slung_env._validation import require_fields
 from slung_env.frames import quaternion_to_matrix
@@ -40,6 +42,7 @@ from slung_env.sensing.load_estimator import (
     predicted_unit_vector,
 )
 from slung_env.sensing.navigation import NavigationErrorParams, NavigationSolution
+from slung_env.sim.rigid_body import quat_to_matrix
 
 SensingMode = Literal["camera", "synthetic", "true"]
 SENSING_MODES = ("camera", "synthetic", "true")
@@ -72,6 +75,57 @@ class SensingParams:
     def radians_per_pixel(self) -> float:
         """rho of eq. 63 [rad/px]."""
         return self.camera.field_of_view / self.camera.width
+
+
+@njit(cache=True)
+def synthetic_measurement(
+    rng,
+    attitude,
+    vehicle_position,
+    attachment_position,
+    camera_offset,
+    half_diagonal,
+    dropout,
+    noise_angle,
+    out,
+):  # pragma: no cover - numba
+    """The synthetic mode's detection: the true camera -> lid unit vector (body), perturbed.
+
+    attitude (4,) body -> NED, vehicle_position and attachment_position (3,) [m] NED (the
+    truth), camera_offset (3,) [m] body; half_diagonal [rad] of the field of view; dropout
+    probability; noise_angle [rad] 1 sigma per tangent axis. Writes out (3,); returns False
+    (no detection, nothing written) when the lid is out of view (no random draw) or dropped
+    out (one uniform draw); else two standard normals are drawn.
+    """
+    R = np.empty((3, 3))
+    quat_to_matrix(attitude, R)
+    r = np.empty(3)
+    for i in range(3):
+        camera = vehicle_position[i] + (
+            R[i, 0] * camera_offset[0] + R[i, 1] * camera_offset[1] + R[i, 2] * camera_offset[2]
+        )
+        r[i] = attachment_position[i] - camera
+    d = np.empty(3)
+    for i in range(3):
+        d[i] = R[0, i] * r[0] + R[1, i] * r[1] + R[2, i] * r[2]
+    nd = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    u0, u1, u2 = d[0] / nd, d[1] / nd, d[2] / nd
+    if math.acos(min(max(u2, -1.0), 1.0)) > half_diagonal:  # boresight: body +z
+        return False
+    if rng.random() < dropout:
+        return False
+    n0 = noise_angle * rng.standard_normal()
+    n1 = noise_angle * rng.standard_normal()
+    a0, a1 = (1.0, 0.0) if abs(u0) < 0.9 else (0.0, 1.0)
+    # e1 = u x a (a has no z), normalized; e2 = u x e1
+    c0, c1, c2 = -u2 * a1, u2 * a0, u0 * a1 - u1 * a0
+    nc = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2)
+    c0, c1, c2 = c0 / nc, c1 / nc, c2 / nc
+    f0, f1, f2 = u1 * c2 - u2 * c1, u2 * c0 - u0 * c2, u0 * c1 - u1 * c0
+    v0, v1, v2 = u0 + n0 * c0 + n1 * f0, u1 + n0 * c1 + n1 * f1, u2 + n0 * c2 + n1 * f2
+    nv = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    out[0], out[1], out[2] = v0 / nv, v1 / nv, v2 / nv
+    return True
 
 
 @dataclass(frozen=True)
@@ -186,23 +240,20 @@ class LoadSensing:
 
     def _synthetic(self, truth) -> np.ndarray | None:
         p = self.params
-        R = quaternion_to_matrix(truth.vehicle_attitude)
-        camera = truth.vehicle_position + R @ self.camera_offset
-        d = R.T @ (truth.attachment_position - camera)
-        u = d / np.linalg.norm(d)
-        # out of view: the boresight is body +z (downward camera)
         half_diagonal = 0.5 * p.radians_per_pixel * np.hypot(p.camera.width, p.camera.height)
-        if np.arccos(np.clip(u[2], -1.0, 1.0)) > half_diagonal:
-            return None
-        if self.rng.random() < p.dropout:
-            return None
-        noise = p.pixel_noise * p.radians_per_pixel * self.rng.normal(size=2)
-        a = np.array([1.0, 0.0, 0.0]) if abs(u[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-        e1 = np.cross(u, a)
-        e1 /= np.linalg.norm(e1)
-        e2 = np.cross(u, e1)
-        v = u + noise[0] * e1 + noise[1] * e2
-        return v / np.linalg.norm(v)
+        out = np.empty(3)
+        detected = synthetic_measurement(
+            self.rng,
+            np.asarray(truth.vehicle_attitude, dtype=np.float64),
+            np.asarray(truth.vehicle_position, dtype=np.float64),
+            np.asarray(truth.attachment_position, dtype=np.float64),
+            self.camera_offset,
+            float(half_diagonal),
+            float(p.dropout),
+            float(p.pixel_noise * p.radians_per_pixel),
+            out,
+        )
+        return out if detected else None
 
     def _predicted_direction(self, attitude) -> np.ndarray:
         return predicted_unit_vector(

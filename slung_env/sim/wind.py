@@ -36,13 +36,14 @@ the new altitude scales the output):
   cache), gust_u = sigma_u z; n_k are standard normals.
 - v and w, second order, H(s) = sigma sqrt(L / (pi V)) (1 + sqrt(3) L s / V) / (1 + L s / V)^2,
   realized as z' = (1 / tau) [[0, 1], [-1, -2]] z + noise of intensity diag(0, 4 / tau),
-  gust = sigma (z_1 / 2 + sqrt(3) / 2 z_2). The transition matrix and the discrete noise
-  covariance come from Van Loan's method (`scipy.linalg.expm` of one 4 x 4 block matrix, over
-  theta / 2^k <= 0.5 and then doubled exactly, as the block loses accuracy at large theta), are
-  Cholesky-factored and cached. They depend on theta only; the cache key is theta rounded to
-  `THETA_SIGNIFICANT_DIGITS` significant digits, so that a closed loop whose airspeed and
-  altitude change every step reuses them. The discretization is exact for the rounded theta:
-  the variance stays exact, the correlation time is off by at most 0.5 %.
+  gust = sigma (z_1 / 2 + sqrt(3) / 2 z_2). The state matrix has the double eigenvalue
+  -1 / tau, so the transition matrix and the discrete noise covariance have a closed form
+  (`second_order_discretization`): Phi = exp(-theta) [[1 + theta, theta], [-theta, 1 - theta]]
+  and Qd = 4 int_0^theta exp(-2s) [s, 1 - s]^T [s, 1 - s] ds, whose integrals are regularized
+  incomplete gamma functions, evaluated without cancellation at small theta. They are exact
+  for every theta (no cache, no rounding) and equal Van Loan's block exponential (`_van_loan`,
+  kept as the tests' reference) to round-off. The same compiled coefficients serve
+  `DrydenTurbulence` and the batched environment.
 
 V is the airspeed, floored at `AIRSPEED_FLOOR` = 1 m/s: Taylor's frozen-turbulence hypothesis,
 which turns the spatial spectra into temporal ones through V, fails as V -> 0, where tau = L / V
@@ -70,7 +71,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any, Literal, NamedTuple, get_args
 
 import numpy as np
@@ -85,7 +85,6 @@ __all__ = [
     "ALTITUDE_MAX",
     "ALTITUDE_MIN",
     "KNOT",
-    "THETA_SIGNIFICANT_DIGITS",
     "TURBULENCE_LEVELS",
     "TURBULENCE_W20",
     "DrydenScales",
@@ -113,10 +112,10 @@ TURBULENCE_W20: dict[str, float] = {
 ALTITUDE_MIN = 10.0 * FT  # [m] 3.05; F: low-altitude Dryden model range, MIL-F-8785C
 ALTITUDE_MAX = 1000.0 * FT  # [m] 304.8; F: as above (h < 1000 ft)
 AIRSPEED_FLOOR = 1.0  # [m/s] E: frozen-turbulence hypothesis fails at V -> 0 (module doc)
-THETA_SIGNIFICANT_DIGITS = 3  # E: cache key precision of theta = V dt / L (module doc)
 _THETA_VAN_LOAN = 0.5  # E: Van Loan's block expm is accurate to ~1e-16 here, not beyond ~5
+_SERIES_LIMIT = 1.0  # E: below it the incomplete gamma is summed as a series (no cancellation)
+_SERIES_TERMS = 30  # E: x^30 / 30! < 1e-32 for x <= 1
 _THETA_MAX = 1000.0  # E: theta is clamped here; exp(-1000) = 0, the filters are memoryless
-_CACHE_SIZE = 4096  # E: ~1000 theta values per decade per component at 3 digits
 _CHUNK = 65536  # samples per noise block in `sample` (bounds memory; same random stream)
 
 _DRYDEN_A = 0.177  # F: MIL-F-8785C low-altitude scale-length formula, PARAMETERS.md
@@ -230,14 +229,20 @@ class DrydenScales(NamedTuple):
     length_w: float
 
 
-def _scales(altitude: float, w20: float) -> DrydenScales:
-    """`dryden_scales` without validation."""
+@njit(cache=True)
+def _scale_values(altitude, w20):
+    """(sigma_u, sigma_v, sigma_w [m/s], L_u, L_v, L_w [m]) at altitude [m] for W20 [m/s]."""
     h = min(max(altitude, ALTITUDE_MIN), ALTITUDE_MAX) / FT  # [ft]
     base = _DRYDEN_A + _DRYDEN_B * h
     sigma_w = _SIGMA_W_PER_W20 * w20
     sigma_uv = sigma_w / base**0.4
     length_uv = h / base**1.2 * FT
-    return DrydenScales(sigma_uv, sigma_uv, sigma_w, length_uv, length_uv, h * FT)
+    return sigma_uv, sigma_uv, sigma_w, length_uv, length_uv, h * FT
+
+
+def _scales(altitude: float, w20: float) -> DrydenScales:
+    """`dryden_scales` without validation."""
+    return DrydenScales(*_scale_values(float(altitude), float(w20)))
 
 
 def dryden_scales(altitude: float, w20: float) -> DrydenScales:
@@ -337,28 +342,63 @@ def _van_loan(theta: float) -> tuple[np.ndarray, np.ndarray]:
     return phi, 0.5 * (qd + qd.T)
 
 
-def _factor(qd: np.ndarray) -> np.ndarray:
-    """Lower factor L with L L^T = qd (Cholesky; eigen-decomposition if qd is near-singular)."""
-    try:
-        return scipy.linalg.cholesky(qd, lower=True)
-    except np.linalg.LinAlgError:  # theta so small that Qd is rank-1 to rounding
-        lam, vec = np.linalg.eigh(qd)
-        return vec * np.sqrt(np.clip(lam, 0.0, None))
+@njit(cache=True)
+def _gamma_tail(m, x):
+    """P(m, x) = 1 - exp(-x) sum_{k<m} x^k / k!, the regularized lower incomplete gamma."""
+    if x <= _SERIES_LIMIT:  # exp(-x) sum_{k>=m} x^k / k!: no cancellation at small x
+        term = 1.0
+        for k in range(1, m + 1):
+            term *= x / k
+        total = 0.0
+        for k in range(m + 1, m + _SERIES_TERMS):
+            total += term
+            term *= x / k
+        return math.exp(-x) * total
+    partial, term = 0.0, 1.0
+    for k in range(m):
+        partial += term
+        term *= x / (k + 1)
+    return 1.0 - math.exp(-x) * partial
 
 
-@lru_cache(maxsize=_CACHE_SIZE)
-def _second_order(theta: float) -> tuple[np.ndarray, np.ndarray]:
-    """Cached (Phi, chol(Qd)) of the unit second-order filter for a (rounded) theta."""
-    phi, qd = _van_loan(theta)
-    lower = _factor(qd)
-    phi.setflags(write=False)
-    lower.setflags(write=False)
-    return phi, lower
+@njit(cache=True)
+def second_order_discretization(theta, phi, lower):
+    """Exact discretization of the unit second-order Dryden filter over theta = dt / tau.
+
+    Writes the transition matrix phi (2, 2) = expm(theta M) and the lower Cholesky factor
+    lower (2, 2) of the discrete noise covariance Qd (module docstring); theta >= 0 is clamped
+    to `_THETA_MAX`.
+    """
+    th = min(theta, _THETA_MAX)
+    e = math.exp(-th)
+    phi[0, 0], phi[0, 1] = e * (1.0 + th), e * th
+    phi[1, 0], phi[1, 1] = -e * th, e * (1.0 - th)
+    x = 2.0 * th
+    e0 = 0.5 * _gamma_tail(1, x)  # int_0^theta exp(-2s) ds
+    e1 = 0.25 * _gamma_tail(2, x)  # int s exp(-2s) ds
+    e2 = 0.25 * _gamma_tail(3, x)  # int s^2 exp(-2s) ds
+    q11, q12, q22 = 4.0 * e2, 4.0 * (e1 - e2), 4.0 * (e0 - 2.0 * e1 + e2)
+    l11 = math.sqrt(q11)
+    l21 = q12 / l11 if l11 > 0.0 else 0.0
+    lower[0, 0], lower[0, 1] = l11, 0.0
+    lower[1, 0], lower[1, 1] = l21, math.sqrt(max(q22 - l21 * l21, 0.0))
 
 
-def _round_theta(theta: float) -> float:
-    """theta rounded to THETA_SIGNIFICANT_DIGITS significant digits, clamped to _THETA_MAX."""
-    return float(f"{min(theta, _THETA_MAX):.{THETA_SIGNIFICANT_DIGITS - 1}e}")
+@njit(cache=True)
+def gust_coefficients(dt, altitude, airspeed, w20):
+    """The filter coefficients of one step: (a_u, b_u, phi_v, low_v, phi_w, low_w, sigma).
+
+    dt [s] > 0, altitude [m] > 0, airspeed [m/s] (floored at AIRSPEED_FLOOR), w20 [m/s].
+    """
+    v = max(airspeed, AIRSPEED_FLOOR)
+    s_u, s_v, s_w, l_u, l_v, l_w = _scale_values(altitude, w20)
+    a_u = math.exp(-v * dt / l_u)
+    b_u = math.sqrt(-math.expm1(-2.0 * v * dt / l_u))  # sqrt(1 - a_u^2)
+    phi_v, low_v = np.empty((2, 2)), np.empty((2, 2))
+    phi_w, low_w = np.empty((2, 2)), np.empty((2, 2))
+    second_order_discretization(v * dt / l_v, phi_v, low_v)
+    second_order_discretization(v * dt / l_w, phi_w, low_w)
+    return a_u, b_u, phi_v, low_v, phi_w, low_w, np.array([s_u, s_v, s_w])
 
 
 @njit(cache=True)
@@ -445,14 +485,8 @@ class DrydenTurbulence:
     def _coefficients(self, dt: Any, altitude: Any, airspeed: Any) -> tuple:
         dt = _positive("dt", dt, "[s]")
         altitude = _positive("altitude", altitude, "[m]")
-        v = max(_nonnegative("airspeed", airspeed, "[m/s]"), AIRSPEED_FLOOR)
-        s = _scales(altitude, self._w20)
-        a_u = math.exp(-v * dt / s.length_u)
-        b_u = math.sqrt(-math.expm1(-2.0 * v * dt / s.length_u))  # sqrt(1 - a_u^2)
-        phi_v, low_v = _second_order(_round_theta(v * dt / s.length_v))
-        phi_w, low_w = _second_order(_round_theta(v * dt / s.length_w))
-        sigma = np.array([s.sigma_u, s.sigma_v, s.sigma_w])
-        return a_u, b_u, phi_v, low_v, phi_w, low_w, sigma, self._cos, self._sin
+        airspeed = _nonnegative("airspeed", airspeed, "[m/s]")
+        return (*gust_coefficients(dt, altitude, airspeed, self._w20), self._cos, self._sin)
 
     def step(self, dt: float, altitude: float, airspeed: float) -> np.ndarray:
         """Advance one sample.

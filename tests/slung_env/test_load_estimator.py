@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 from scipy.stats import chi2
@@ -15,11 +17,13 @@ from slung_env.sensing.load_estimator import (
     LoadEstimator,
     LoadEstimatorParams,
     angular_offset,
+    cholesky_lower,
     predicted_unit_vector,
     propagate_swing,
     swing_direction,
     swing_dynamics,
     swing_jacobian,
+    swing_update,
     tangent_basis,
 )
 from slung_env.sensing.navigation import NavigationErrorParams, NavigationSolution
@@ -447,3 +451,74 @@ def test_compiled_multi_tick_predict_equals_repeated_predicts():
     np.testing.assert_allclose(fast.state, slow.state, rtol=0, atol=1e-12)
     with pytest.raises(ValueError, match="accelerations"):
         fast.predict_ticks(np.zeros((3, 2)), 0.01)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    angles=st.tuples(*[st.floats(-0.6, 0.6)] * 2),
+    rates=st.tuples(*[st.floats(-1.0, 1.0)] * 2),
+    sigma=st.floats(1e-3, 0.4),
+    tilt=st.tuples(*[st.floats(-0.3, 0.3)] * 3),
+    miss=st.tuples(*[st.floats(-0.05, 0.05)] * 2),
+)
+def test_compiled_update_equals_the_generic_ukf_update(angles, rates, sigma, tilt, miss):
+    """`swing_update` (the batched env's) against LoadEstimator.update (the generic UKF)."""
+    x0 = np.array([*angles, *rates])
+    a = np.random.default_rng(7).normal(size=(4, 4))
+    P0 = sigma**2 * (a @ a.T / 4 + 0.1 * np.eye(4))
+    attitude = Rotation.from_rotvec(tilt).as_quat(scalar_first=True)
+    C = quaternion_to_matrix(attitude)
+    truth = np.array([angles[0] + miss[0], angles[1] + miss[1], 0.0, 0.0])
+    u = predicted_unit_vector(truth[None], C, HOOK, CAMERA, L)[0]
+    generic = LoadEstimator(x0=x0, P0=P0)
+    generic.update(u, attitude, HOOK, CAMERA)
+    f = generic.filter
+    x_out, P_out = np.empty(4), np.empty((4, 4))
+    ok, nis = swing_update(
+        x0,
+        P0,
+        u,
+        C,
+        HOOK,
+        CAMERA,
+        L,
+        f.points.Wm,
+        f.points.Wc,
+        f.points._scale,
+        f.R,
+        x_out,
+        P_out,
+    )
+    assert ok
+    np.testing.assert_allclose(x_out, generic.state, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(P_out, generic.covariance, rtol=1e-9, atol=1e-14)
+    assert nis == pytest.approx(generic.nis, rel=1e-9, abs=1e-12)
+
+
+def test_compiled_update_and_cholesky_refuse_an_indefinite_covariance():
+    P = np.diag([1.0, 1.0, -1e-3, 1.0])
+    L_out = np.empty((4, 4))
+    assert not cholesky_lower(P, L_out)
+    assert not cholesky_lower(np.full((4, 4), np.nan), L_out)
+    good = np.array([[4.0, 2.0], [2.0, 3.0]])
+    L2 = np.empty((2, 2))
+    assert cholesky_lower(good, L2)
+    np.testing.assert_allclose(L2, np.linalg.cholesky(good), rtol=1e-15)
+    f = LoadEstimator().filter
+    x_out, P_out = np.zeros(4), np.zeros((4, 4))
+    ok, _ = swing_update(
+        np.zeros(4),
+        P,
+        np.array([0.0, 0.0, 1.0]),
+        np.eye(3),
+        HOOK,
+        CAMERA,
+        L,
+        f.points.Wm,
+        f.points.Wc,
+        f.points._scale,
+        f.R,
+        x_out,
+        P_out,
+    )
+    assert not ok and not np.any(x_out) and not np.any(P_out)

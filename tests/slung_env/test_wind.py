@@ -78,12 +78,19 @@ def test_psd_integrates_to_the_variance(component):
 
 @pytest.mark.parametrize("theta", np.geomspace(1e-7, 1e3, 41))
 def test_second_order_discretization_is_exact_and_stationary(theta):
-    """Van Loan's Phi equals the closed form of expm; Phi Phi^T + Qd = I (unit stationary P)."""
-    phi, lower = wind_module._second_order(float(theta))
+    """The closed form equals expm and Van Loan's block exponential; Phi Phi^T + Qd = I."""
+    phi, lower = np.empty((2, 2)), np.empty((2, 2))
+    wind_module.second_order_discretization(float(theta), phi, lower)
     closed = math.exp(-theta) * np.array([[1 + theta, theta], [-theta, 1 - theta]])
     np.testing.assert_allclose(phi, closed, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(phi @ phi.T + lower @ lower.T, np.eye(2), rtol=0, atol=1e-13)
     assert lower[0, 1] == 0.0  # lower triangular factor
+    phi_vl, qd_vl = wind_module._van_loan(float(theta))
+    np.testing.assert_allclose(phi, phi_vl, rtol=1e-12, atol=1e-15)
+    # relative to each entry down to theta = 1e-7, where Qd_11 ~ 1e-21 (no cancellation); the
+    # off-diagonal entry tends to 0 as theta grows, so round-off of order 1 counts there
+    atol = 1e-14 * min(1.0, theta**3)
+    np.testing.assert_allclose(lower @ lower.T, qd_vl, rtol=1e-9, atol=atol)
 
 
 # ----------------------------------------------------------------------------- statistics
