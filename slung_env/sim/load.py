@@ -12,6 +12,10 @@ the relative air velocity v_r = v - wind resolved in the body frame:
   cross-flow in the body xy-plane, with dphase/dt = 2 pi St |v_rxy| / D,
 all applied at the centre of mass. The line pulls at the lid centre, `attachment_height`
 above the centre of mass, so the bucket swings and spins as a body, not a point.
+
+`load_step` (semi-implicit Euler) is `load_kick` (velocities) then `load_drift` (position,
+attitude); the world's implicit line uses the two halves apart, with `lid_inverse_mass` and
+`lid_impulse` for the line's pull at the lid.
 """
 
 from __future__ import annotations
@@ -104,9 +108,21 @@ def attachment_point(xl, p, R, out_pos, out_vel):
 
 @njit(cache=True)
 def load_step(xl, attach_force, wind, gravity, p, dt, R):
-    """Advance the bucket one semi-implicit Euler step under the line's pull at the lid.
+    """Advance the bucket one semi-implicit Euler step under the line's pull at the lid:
+    `load_kick` then `load_drift` over dt.
 
     attach_force : (3,) NED [N], the force of the line on the lid centre. R : (3, 3) scratch.
+    """
+    load_kick(xl, attach_force, wind, gravity, p, dt, R)
+    load_drift(xl, dt)
+
+
+@njit(cache=True)
+def load_kick(xl, attach_force, wind, gravity, p, dt, R):
+    """The velocity half of `load_step`: velocity and body rates (and the shedding phase)
+    over dt from the forces at the current state; the position and attitude stay.
+
+    attach_force : (3,) NED [N] at the lid. R : (3, 3) scratch, left holding the rotation.
     """
     quat_to_matrix(xl[6:10], R)
     m = p[P_MASS]
@@ -142,6 +158,38 @@ def load_step(xl, attach_force, wind, gravity, p, dt, R):
         aero = R[i, 0] * f0 + R[i, 1] * f1 + R[i, 2] * f2
         xl[3 + i] += dt * (attach_force[i] + aero) / m
     xl[5] += dt * gravity
+
+
+@njit(cache=True)
+def load_drift(xl, dt):
+    """The position half of `load_step`: position and attitude over dt at the current
+    velocity and body rates (the attitude rotated exactly)."""
     for i in range(3):
         xl[i] += dt * xl[3 + i]
     rotate_quaternion(xl[6:10], xl[10], xl[11], xl[12], dt)
+
+
+@njit(cache=True)
+def lid_inverse_mass(p, R, t):
+    """Inverse mass [1/kg] of the bucket at its lid centre along the unit vector t (3,) NED:
+    1/m + (r x a)^T I^-1 (r x a), r = (0, 0, -h) and a = R^T t in the body frame, R (3, 3)
+    the bucket's rotation (body -> NED). The implicit line's end mass."""
+    a0 = R[0, 0] * t[0] + R[1, 0] * t[1] + R[2, 0] * t[2]
+    a1 = R[0, 1] * t[0] + R[1, 1] * t[1] + R[2, 1] * t[2]
+    h = p[P_ATTACH]
+    return 1.0 / p[P_MASS] + h * h * (a1 * a1 / p[P_IXX] + a0 * a0 / p[P_IYY])
+
+
+@njit(cache=True)
+def lid_impulse(xl, R, force, p, dt):
+    """Add to the bucket's velocity and body rates the change a force (3,) [N] NED at the lid
+    makes over dt (the `load_kick` part that is linear in the lid force): dt F / m and
+    dt I^-1 (r x R^T F). R (3, 3): the rotation the kick resolved the force with."""
+    m = p[P_MASS]
+    for i in range(3):
+        xl[3 + i] += dt * force[i] / m
+    h = p[P_ATTACH]
+    fb0 = R[0, 0] * force[0] + R[1, 0] * force[1] + R[2, 0] * force[2]
+    fb1 = R[0, 1] * force[0] + R[1, 1] * force[1] + R[2, 1] * force[2]
+    xl[10] += dt * h * fb1 / p[P_IXX]
+    xl[11] += dt * (-h * fb0) / p[P_IYY]

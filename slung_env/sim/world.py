@@ -1,13 +1,53 @@
 """The world stepper: vehicle, flight controller, flexible line, bucket and wind, together.
 
-One `World` owns the state and advances it with a fixed physics step suited to the stiff line
-(a fraction `time_step_safety` of the chain's explicit stability limit, rounded so that a whole
-number of steps fits in a flight-control period). The flight controller runs at its own rate
-(100 Hz) and holds its thrust and moment commands over that period; the wind is sampled once
-per period. The hot loop (vehicle, chain, bucket over the sub-steps of one period) is one
-compiled kernel. Integration is semi-implicit Euler: velocities from the forces at the start
-of the step, positions from the new velocities (symplectic for the chain and the bucket's
-translation, so energy stays bounded without damping).
+One `World` owns the state and advances it with a fixed physics step, a whole number of steps
+per flight-control period. The flight controller runs at its own rate (100 Hz) and holds its
+thrust and moment commands over that period; the wind is sampled once per period. The hot
+loop (vehicle, line, bucket over the steps of one period) is one compiled kernel.
+
+Two line integrators (`WorldParams.line_integrator`):
+
+- "explicit", the reference: semi-implicit Euler for everything (velocities from the forces at
+  the start of the step, positions from the new velocities: symplectic for the line and the
+  bucket's translation), the tensions from the state at the start (`chain_forces`). The step
+  is `time_step_safety` of the line's explicit stability limit (`CableParams.
+  stable_time_step`, set by its dampers on the light nodes): 0.56 ms for 5 segments.
+- "implicit", the default: the line's axial spring-damper implicit, so that the step is set
+  by accuracy, `implicit_time_step` (5 ms; for long chains also `time_step_safety` of
+  `CableParams.transverse_time_step`). The vehicle takes the same step (the explicit path's
+  2 ms cap on it is not needed: its rotor lags are integrated exactly, the rest is slow).
+  Each step is a half-step drift, a kick and a half-step drift (Stormer-Verlet, position
+  form) of the line's nodes and the bucket:
+  1. the nodes and the bucket drift half a step, the hook is put half a step on at its
+     velocity; the segments' directions t_s, stretches and drag are taken there;
+  2. every force but the tensions kicks: the vehicle takes its `vehicle_step` (with the
+     line's drag and the half segment's weight at the hook), the bucket its `load_kick`,
+     the nodes their drag and gravity. These are the free velocities v*;
+  3. the tensions solve the tridiagonal complementarity problem of cable.py: stiffness on
+     the stretch averaged over the step with weight theta on its end (theta = 1/2: the
+     implicit midpoint rule for the axial modes, which leaves the bounce mode's damping
+     as the damper makes it), damper on the stretch rate at the end (backward Euler: it
+     damps the overdamped node modes at any step). The end masses along the segment are the
+     vehicle's at its hook and the bucket's at its lid, with their rotation about the centre
+     of mass: 1/m_eff = 1/m + (r x t)^T I^-1 (r x t);
+  4. the tensions' impulses are added (the bodies' steps are affine in the line's force, so
+     this is their step with the tension in it, to round-off) and the nodes and the bucket
+     drift the second half.
+
+Why this form. The fastest modes of the chain are the node-by-node axial ones: treated
+implicitly, they no longer bound the step, and linearized along the frozen directions they
+cost one O(n) tridiagonal solve per step instead of 9 times as many explicit steps. What stays
+explicit (gravity, drag, the bodies' other forces, the sideways pull of a tension on a turning
+segment, `CableParams.transverse_time_step`) is slow. The half steps make the reported state
+consistent: semi-implicit Euler's velocities lag its positions by half a step, so the energy
+it reports swings by dt / 2 times the power of gravity on the swinging bucket, 0.2% of the
+swing's energy at 5 ms (the energy test allows 0.1%); the position form reports both at the
+same instants, second order for the line and the bucket (energy within 1e-5 of the swing's
+at 5 ms). An inextensible line (position-level constraints) was not chosen: the nylon's
+stretch, the bounce mode and the jerk when a slack line snaps taut are part of the model.
+The vehicle stays semi-implicit Euler (vehicle.py), first order: in the kicked hover the load
+departs from the explicit's by about 0.9 mm per ms of step over the bench's 20 s (4.4 mm at
+5 ms), small against the 1.6 cm the 5-segment line is off from a 40-segment one (bench.py).
 
 `vehicle_mode="held"` pins the vehicle (the hook stays where it is), for tests of the line and
 the load alone. The truth (`World.truth()`) is what sensors and metrics read; controllers see
@@ -24,20 +64,44 @@ from numba import njit
 
 from slung_env.frames import quaternion_to_matrix
 from slung_env.observation import split_action
-from slung_env.sim.cable import AIR_DENSITY, CableParams, chain_forces
+from slung_env.sim.cable import (
+    AIR_DENSITY,
+    CableParams,
+    chain_forces,
+    line_geometry_and_drag,
+    solve_tensions,
+    tension_system,
+)
 from slung_env.sim.flight_controller import FC_STATE_SIZE, FlightControllerParams, fc_compute
-from slung_env.sim.load import LOAD_STATE_SIZE, LoadParams, attachment_point, load_step
+from slung_env.sim.load import (
+    LOAD_STATE_SIZE,
+    LoadParams,
+    attachment_point,
+    lid_impulse,
+    lid_inverse_mass,
+    load_drift,
+    load_kick,
+    load_step,
+)
+from slung_env.sim.rigid_body import quat_to_matrix, rotate_quaternion
 from slung_env.sim.vehicle import (
     P_GRAVITY,
+    P_HOOK_OFFSET,
     VehicleParams,
     hook_position,
     hook_velocity,
     hover_state,
     vehicle_step,
 )
+from slung_env.sim.vehicle import P_IXX as P_VEH_IXX
+from slung_env.sim.vehicle import P_IYY as P_VEH_IYY
+from slung_env.sim.vehicle import P_IZZ as P_VEH_IZZ
+from slung_env.sim.vehicle import P_MASS as P_VEH_MASS
 from slung_env.sim.wind import WindField, WindParams
 
 VehicleMode = Literal["free", "held"]
+LineIntegrator = Literal["explicit", "implicit"]
+LINE_INTEGRATORS = ("explicit", "implicit")
 PART_NAMES = ("the vehicle", "the cable", "the load")
 
 
@@ -56,9 +120,21 @@ class WorldParams:
     wind: WindParams = field(default_factory=WindParams)
     gravity: float = 9.80665  # [m/s^2] standard gravity
     command_delay: float = 0.0  # [s] transport delay on the trajectory command; E: off
-    # fraction of the line's explicit stability limit (exact for the linear chain)
+    # fraction of the line's explicit stability limit (exact for the linear chain); with the
+    # implicit line, of its transverse limit (CableParams.transverse_time_step)
     time_step_safety: float = 0.8
     vehicle_mode: VehicleMode = "free"
+    # how the line's axial spring-damper is integrated (module docstring): "explicit" (the
+    # reference; step 0.56 ms for 5 segments) or "implicit" (step `implicit_time_step`)
+    line_integrator: LineIntegrator = "implicit"
+    # [s] the implicit line's physics step, at most, rounded to a whole number per
+    # flight-control period. 5 ms: in the kicked hover the load stays within 2 cm of a
+    # 40-segment explicit line (1.9 cm measured, bench.py; 10 ms gives 2.2 cm)
+    implicit_time_step: float = 0.005
+    # [-] weight of the step's end in the stretch the stiffness acts on, in [1/2, 1]: 1/2 is
+    # the implicit midpoint rule (no numerical damping of the bounce mode); 1 also damps the
+    # fastest modes, and the bounce mode by a damping ratio of about w dt / 4
+    implicit_theta: float = 0.5
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.gravity) and self.gravity > 0):
@@ -69,6 +145,18 @@ class WorldParams:
             raise ValueError(f"time_step_safety: must lie in (0, 1], got {self.time_step_safety!r}")
         if self.vehicle_mode not in ("free", "held"):
             raise ValueError(f"vehicle_mode: must be 'free' or 'held', got {self.vehicle_mode!r}")
+        if self.line_integrator not in LINE_INTEGRATORS:
+            raise ValueError(
+                f"line_integrator: must be one of {', '.join(map(repr, LINE_INTEGRATORS))}, "
+                f"got {self.line_integrator!r}"
+            )
+        if not (np.isfinite(self.implicit_time_step) and self.implicit_time_step > 0):
+            raise ValueError(
+                f"implicit_time_step: must be a finite number > 0 [s], got "
+                f"{self.implicit_time_step!r}"
+            )
+        if not (0.5 <= self.implicit_theta <= 1.0):
+            raise ValueError(f"implicit_theta: must lie in [0.5, 1], got {self.implicit_theta!r}")
 
 
 @dataclass(frozen=True)
@@ -154,45 +242,94 @@ def _advance_ticks(
     acceleration,
     tick_hook_velocity,
     tick_attitude,
+    implicit=True,
+    theta=0.5,
 ):
     """Fly len(commands) flight-control periods: at each, the flight controller turns the
-    command (9,) into rotor commands that `_advance` holds over `substeps` physics steps.
+    command (9,) into rotor commands that `_advance` (explicit line) or `_advance_implicit`
+    holds over `substeps` physics steps of `dt`.
 
     winds : (ticks, 3) the wind of each period. Writes `acceleration` (3,), the vehicle's mean
-    acceleration over the last period. Returns (status, tick): status 0, or 1 + the part.
+    acceleration over the last period. implicit (bool), theta [-]: `World._implicit` and
+    `World._theta`, i.e. WorldParams.line_integrator == "implicit" and implicit_theta (the
+    defaults are WorldParams' defaults; `substeps` and `dt` must be the same World's).
+    Returns (status, tick): status 0, or 1 + the part.
     """
     thrust = 0.0
     moments = np.zeros(3)
     v_before = np.empty(3)
+    n = px.shape[0] - 1
+    # scratch of the implicit line (allocated once per call)
+    tangents = np.empty((n, 3))
+    stretch = np.empty(n)
+    free_rates = np.empty(n)
+    work = np.empty((n, 5))
+    active = np.empty(n, dtype=np.bool_)
+    scratch = np.empty(13)
+    rotations = np.empty((2, 3, 3))
     for tick in range(commands.shape[0]):
         if not held:
             thrust, moments = fc_compute(xv, commands[tick], fc_state, pfc, pveh, control_period)
         for i in range(3):
             v_before[i] = xv[3 + i]
-        status = _advance(
-            xv,
-            pveh,
-            held,
-            px,
-            pv,
-            node_mass,
-            xl,
-            pload,
-            thrust,
-            moments,
-            winds[tick],
-            gravity,
-            l0,
-            k,
-            c,
-            drag_factor,
-            half_segment_weight,
-            substeps,
-            dt,
-            forces,
-            tensions,
-            R,
-        )
+        if implicit:
+            status = _advance_implicit(
+                xv,
+                pveh,
+                held,
+                px,
+                pv,
+                node_mass,
+                xl,
+                pload,
+                thrust,
+                moments,
+                winds[tick],
+                gravity,
+                l0,
+                k,
+                c,
+                drag_factor,
+                half_segment_weight,
+                substeps,
+                dt,
+                forces,
+                tensions,
+                R,
+                theta,
+                tangents,
+                stretch,
+                free_rates,
+                work,
+                active,
+                scratch,
+                rotations,
+            )
+        else:
+            status = _advance(
+                xv,
+                pveh,
+                held,
+                px,
+                pv,
+                node_mass,
+                xl,
+                pload,
+                thrust,
+                moments,
+                winds[tick],
+                gravity,
+                l0,
+                k,
+                c,
+                drag_factor,
+                half_segment_weight,
+                substeps,
+                dt,
+                forces,
+                tensions,
+                R,
+            )
         if status:
             return status, tick
         for i in range(3):
@@ -267,6 +404,205 @@ def _advance(
 
 
 @njit(cache=True)
+def _hook_kinematics(xv, pveh, R, position, velocity):
+    """Hook position and velocity (3,) each (as `hook_position`, `hook_velocity`, without
+    allocating) from the vehicle's rotation R (3, 3), body -> NED."""
+    r0, r1, r2 = pveh[P_HOOK_OFFSET], pveh[P_HOOK_OFFSET + 1], pveh[P_HOOK_OFFSET + 2]
+    w0, w1, w2 = xv[10], xv[11], xv[12]
+    c0 = w1 * r2 - w2 * r1
+    c1 = w2 * r0 - w0 * r2
+    c2 = w0 * r1 - w1 * r0
+    for i in range(3):
+        position[i] = xv[i] + R[i, 0] * r0 + R[i, 1] * r1 + R[i, 2] * r2
+        velocity[i] = xv[3 + i] + R[i, 0] * c0 + R[i, 1] * c1 + R[i, 2] * c2
+
+
+@njit(cache=True)
+def _hook_inverse_mass(pveh, R, t):
+    """Inverse mass [1/kg] of the vehicle at its hook along the unit vector t (3,) NED:
+    1/m + (r x a)^T I^-1 (r x a), a = R^T t, r the hook offset (body), R (3, 3) body -> NED."""
+    a0 = R[0, 0] * t[0] + R[1, 0] * t[1] + R[2, 0] * t[2]
+    a1 = R[0, 1] * t[0] + R[1, 1] * t[1] + R[2, 1] * t[2]
+    a2 = R[0, 2] * t[0] + R[1, 2] * t[1] + R[2, 2] * t[2]
+    r0, r1, r2 = pveh[P_HOOK_OFFSET], pveh[P_HOOK_OFFSET + 1], pveh[P_HOOK_OFFSET + 2]
+    c0 = r1 * a2 - r2 * a1
+    c1 = r2 * a0 - r0 * a2
+    c2 = r0 * a1 - r1 * a0
+    return (
+        1.0 / pveh[P_VEH_MASS]
+        + c0 * c0 / pveh[P_VEH_IXX]
+        + c1 * c1 / pveh[P_VEH_IYY]
+        + c2 * c2 / pveh[P_VEH_IZZ]
+    )
+
+
+@njit(cache=True)
+def _vehicle_hook_impulse(xv, q0, R0, force, pveh, dt):
+    """Add to a vehicle just stepped by `vehicle_step` what a further hook force (3,) [N] NED
+    over that step would have done, exactly (the step is affine in the hook force): velocity
+    dt F / m, position dt^2 F / m, rates dt I^-1 (r x R0^T F), and the attitude re-rotated
+    from q0 (4,) (the quaternion before the step) by the new rates. R0 (3, 3): the rotation
+    at q0, the one `vehicle_step` resolved the hook force with."""
+    m = pveh[P_VEH_MASS]
+    for i in range(3):
+        dv = dt * force[i] / m
+        xv[3 + i] += dv
+        xv[i] += dt * dv
+    fb0 = R0[0, 0] * force[0] + R0[1, 0] * force[1] + R0[2, 0] * force[2]
+    fb1 = R0[0, 1] * force[0] + R0[1, 1] * force[1] + R0[2, 1] * force[2]
+    fb2 = R0[0, 2] * force[0] + R0[1, 2] * force[1] + R0[2, 2] * force[2]
+    r0, r1, r2 = pveh[P_HOOK_OFFSET], pveh[P_HOOK_OFFSET + 1], pveh[P_HOOK_OFFSET + 2]
+    xv[10] += dt * (r1 * fb2 - r2 * fb1) / pveh[P_VEH_IXX]
+    xv[11] += dt * (r2 * fb0 - r0 * fb2) / pveh[P_VEH_IYY]
+    xv[12] += dt * (r0 * fb1 - r1 * fb0) / pveh[P_VEH_IZZ]
+    for i in range(4):
+        xv[6 + i] = q0[i]
+    rotate_quaternion(xv[6:10], xv[10], xv[11], xv[12], dt)
+
+
+@njit(cache=True)
+def _advance_implicit(
+    xv,
+    pveh,
+    held,
+    px,
+    pv,
+    node_mass,
+    xl,
+    pload,
+    thrust,
+    moments,
+    wind,
+    gravity,
+    l0,
+    k,
+    c,
+    drag_factor,
+    half_segment_weight,
+    substeps,
+    dt,
+    forces,
+    tensions,
+    R,
+    theta,
+    tangents,
+    stretch,
+    free_rates,
+    work,
+    active,
+    scratch,
+    rotations,
+):
+    """`_advance` with the line's axial spring-damper implicit (module docstring).
+
+    theta : the implicit share of the stiffness, in [1/2, 1]. Scratch: tangents (n, 3),
+    stretch (n,), free_rates (n,), work (n, 5), active (n,) bool, scratch (13,),
+    rotations (2, 3, 3).
+    """
+    n = px.shape[0] - 1
+    hook_force = scratch[0:3]
+    attach_force = scratch[3:6]
+    point = scratch[6:9]
+    q_vehicle = scratch[9:13]
+    Rv = rotations[0]
+    R_end = rotations[1]
+    max_passes = 3 * n + 10
+    w_node = 1.0 / node_mass
+    half = 0.5 * dt
+    for step in range(substeps + 1):
+        # checked at the start of every step, so the part that went non-finite first is named
+        status = _non_finite_part(xv, px, pv, xl)
+        if status or step == substeps:
+            return status
+        # the ends' velocities at the start of the step; drift half a step to the midpoint
+        quat_to_matrix(xv[6:10], Rv)
+        _hook_kinematics(xv, pveh, Rv, px[0], pv[0])
+        attachment_point(xl, pload, R, point, pv[n])
+        for i in range(3):
+            px[0, i] += half * pv[0, i]
+        for j in range(1, n):
+            for i in range(3):
+                px[j, i] += half * pv[j, i]
+        load_drift(xl, half)
+        attachment_point(xl, pload, R, px[n], point)  # R: the bucket's rotation, midpoint
+        # the geometry at the midpoint (drag from the velocities at the start)
+        line_geometry_and_drag(px, pv, wind, l0, drag_factor, forces, tangents, stretch)
+        for s in range(n):
+            rate = (
+                tangents[s, 0] * (pv[s + 1, 0] - pv[s, 0])
+                + tangents[s, 1] * (pv[s + 1, 1] - pv[s, 1])
+                + tangents[s, 2] * (pv[s + 1, 2] - pv[s, 2])
+            )
+            stretch[s] -= (1.0 - theta) * half * rate  # e at the midpoint -> the base stretch
+        w_hook = 0.0 if held else _hook_inverse_mass(pveh, Rv, tangents[0])
+        w_lid = lid_inverse_mass(pload, R, tangents[n - 1])
+        # every force but the tensions, explicitly: the vehicle's step and the bucket's and
+        # nodes' kicks leave the free velocities v* (the ends' in pv[0], pv[n])
+        for i in range(3):
+            hook_force[i] = forces[0, i]
+            attach_force[i] = forces[n, i]
+        hook_force[2] += half_segment_weight
+        if not held:
+            for i in range(4):
+                q_vehicle[i] = xv[6 + i]
+            vehicle_step(xv, thrust, moments, hook_force, wind, pveh, dt)
+            quat_to_matrix(xv[6:10], R_end)
+            _hook_kinematics(xv, pveh, R_end, point, pv[0])
+        load_kick(xl, attach_force, wind, gravity, pload, dt, R)
+        attachment_point(xl, pload, R_end, point, pv[n])
+        for j in range(1, n):
+            for i in range(3):
+                pv[j, i] += dt * forces[j, i] * w_node
+            pv[j, 2] += dt * gravity
+        for s in range(n):
+            free_rates[s] = (
+                tangents[s, 0] * (pv[s + 1, 0] - pv[s, 0])
+                + tangents[s, 1] * (pv[s + 1, 1] - pv[s, 1])
+                + tangents[s, 2] * (pv[s + 1, 2] - pv[s, 2])
+            )
+        tension_system(
+            tangents, stretch, free_rates, w_hook, w_lid, w_node, k, c, theta * half, dt, work
+        )
+        solve_tensions(work, tensions, active, max_passes)
+        # the tensions' impulses (the bodies' steps are affine in the line's force), then the
+        # second half drift at the new velocities
+        if not held:
+            for i in range(3):
+                point[i] = tensions[0] * tangents[0, i]
+            _vehicle_hook_impulse(xv, q_vehicle, Rv, point, pveh, dt)
+        for i in range(3):
+            point[i] = -tensions[n - 1] * tangents[n - 1, i]
+        lid_impulse(xl, R, point, pload, dt)
+        load_drift(xl, half)
+        for j in range(1, n):
+            for i in range(3):
+                pv[j, i] += (
+                    dt
+                    * w_node
+                    * (tensions[j] * tangents[j, i] - tensions[j - 1] * tangents[j - 1, i])
+                )
+                px[j, i] += half * pv[j, i]
+    return 0
+
+
+@njit(cache=True)
+def _non_finite_part(xv, px, pv, xl):
+    """`_first_non_finite` without temporaries: 0, or 1 (vehicle), 2 (nodes), 3 (load)."""
+    for i in range(xv.shape[0]):
+        if not np.isfinite(xv[i]):
+            return 1
+    n = px.shape[0] - 1
+    for j in range(1, n):
+        for i in range(3):
+            if not (np.isfinite(px[j, i]) and np.isfinite(pv[j, i])):
+                return 2
+    for i in range(xl.shape[0]):
+        if not np.isfinite(xl[i]):
+            return 3
+    return 0
+
+
+@njit(cache=True)
 def _first_non_finite(xv, px, pv, xl):
     """0 if all is finite, else 1 (vehicle), 2 (cable's internal nodes) or 3 (load)."""
     if not np.all(np.isfinite(xv)):
@@ -303,10 +639,18 @@ class World:
             0.5 * AIR_DENSITY * cable.drag_coefficient * cable.diameter * cable.segment_length
         )
         self.control_period = 1.0 / p.controller.rate
-        limit = min(
-            cable.stable_time_step(p.load.mass), 0.002
-        )  # 2 ms also bounds the vehicle's step
-        self.substeps = max(1, int(np.ceil(self.control_period / (p.time_step_safety * limit))))
+        self._implicit = p.line_integrator == "implicit"
+        self._theta = float(p.implicit_theta)
+        if self._implicit:
+            # the static tension of the top segment sets the transverse limit
+            top = (self._pload[0] + cable.node_mass * (cable.segments - 1)) * p.gravity
+            limit = min(p.implicit_time_step, p.time_step_safety * cable.transverse_time_step(top))
+            self.substeps = max(1, int(np.ceil(self.control_period / limit * (1.0 - 1e-12))))
+        else:
+            limit = min(
+                cable.stable_time_step(p.load.mass), 0.002
+            )  # 2 ms also bounds the vehicle's step
+            self.substeps = max(1, int(np.ceil(self.control_period / (p.time_step_safety * limit))))
         self.physics_dt = self.control_period / self.substeps
         self._delay_ticks = round(p.command_delay / self.control_period)
         self._R = np.empty((3, 3))
@@ -418,33 +762,9 @@ class World:
         hook_velocities = np.empty((ticks, 3))
         attitudes = np.empty((ticks, 4))
         status, tick = _advance_ticks(
-            self._xv,
-            self._pveh,
-            p.vehicle_mode == "held",
-            self._px,
-            self._pv,
-            p.cable.node_mass,
-            self._xl,
-            self._pload,
-            np.ascontiguousarray(commands),
-            winds,
-            self._fc_state,
-            self._pfc,
-            self.control_period,
-            p.gravity,
-            p.cable.segment_length,
-            self._k,
-            self._c,
-            self._drag,
-            0.5 * p.cable.node_mass * p.gravity,
-            self.substeps,
-            self.physics_dt,
-            self._forces,
-            self._tensions,
-            self._R,
-            self._last_acceleration,
-            hook_velocities,
-            attitudes,
+            *self._kernel_arguments(
+                np.ascontiguousarray(commands), winds, hook_velocities, attitudes
+            )
         )
         if status:
             self._ticks += tick + 1
@@ -465,6 +785,43 @@ class World:
         )
         self._hook_velocity_before = hook_velocities[-1].copy()
         return self.truth()
+
+    def _kernel_arguments(self, commands, winds, hook_velocities, attitudes) -> tuple:
+        """The arguments of `_advance_ticks` for this world, in order, around the per-call
+        arrays: commands (ticks, 9), winds (ticks, 3) and the outputs hook_velocities
+        (ticks, 3), attitudes (ticks, 4)."""
+        p = self.params
+        return (
+            self._xv,
+            self._pveh,
+            p.vehicle_mode == "held",
+            self._px,
+            self._pv,
+            p.cable.node_mass,
+            self._xl,
+            self._pload,
+            commands,
+            winds,
+            self._fc_state,
+            self._pfc,
+            self.control_period,
+            p.gravity,
+            p.cable.segment_length,
+            self._k,
+            self._c,
+            self._drag,
+            0.5 * p.cable.node_mass * p.gravity,
+            self.substeps,
+            self.physics_dt,
+            self._forces,
+            self._tensions,
+            self._R,
+            self._last_acceleration,
+            hook_velocities,
+            attitudes,
+            self._implicit,
+            self._theta,
+        )
 
     # -- the truth --------------------------------------------------------------------------
 

@@ -15,11 +15,15 @@ from slung_env.sim.world import SimulationError, World, WorldParams
 from slung_env.units import FT
 
 HOVER_LOAD = np.array([0.0, 0.0, -20.0])
+# the line integrators the physics tests run with: the explicit reference and the implicit
+INTEGRATORS = ("explicit", "implicit")
 
 
-def held_world(**cable_changes) -> World:
+def held_world(integrator: str | None = None, **cable_changes) -> World:
+    """A world with the vehicle held; `integrator` None takes WorldParams' default."""
     cable = dataclasses.replace(CableParams(), **cable_changes)
-    return World(WorldParams(cable=cable, vehicle_mode="held"))
+    line = {} if integrator is None else {"line_integrator": integrator}
+    return World(WorldParams(cable=cable, vehicle_mode="held", **line))
 
 
 def chain_period(world: World) -> float:
@@ -73,16 +77,18 @@ def swing_period(world: World, duration: float, speed: float = 0.3) -> float:
     return float(np.mean(np.diff(crossings)))
 
 
-def test_pendulum_period_matches_the_chain():
-    world = held_world()
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_pendulum_period_matches_the_chain(integrator):
+    world = held_world(integrator)
     expected = chain_period(world)
     # a rigid point-mass pendulum of the line's length would swing in 7.51 s (PARAMETERS.md)
     assert 7.4 < expected < 7.7
     assert swing_period(world, 40.0) == pytest.approx(expected, rel=0.02)
 
 
-def test_static_equilibrium_hook_force_is_the_weight_of_load_and_line():
-    world = held_world()
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_static_equilibrium_hook_force_is_the_weight_of_load_and_line(integrator):
+    world = held_world(integrator)
     hold = np.concatenate([world.truth().vehicle_position, np.zeros(6)])
     truth = world.step(hold, 5.0)
     p = world.params
@@ -93,8 +99,10 @@ def test_static_equilibrium_hook_force_is_the_weight_of_load_and_line():
     assert not truth.slack
 
 
-def test_energy_is_conserved_without_damping_drag_or_wind():
-    world = held_world(damping_ratio=0.0, drag_coefficient=0.0)
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_energy_is_conserved_without_damping_drag_or_wind(integrator):
+    # measured max drift: explicit (0.56 ms) 6e-4, implicit (5 ms) 4e-6 of the swing's energy
+    world = held_world(integrator, damping_ratio=0.0, drag_coefficient=0.0)
     world = World(
         dataclasses.replace(
             world.params,
@@ -115,11 +123,12 @@ def test_energy_is_conserved_without_damping_drag_or_wind():
     assert drift < 1e-3 * (start - rest)  # 0.1% of the swing's energy
 
 
-def test_a_load_thrown_upward_goes_slack_then_taut():
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_a_load_thrown_upward_goes_slack_then_taut(integrator):
     # Thrown up at 4 m/s the bucket flies ~0.8 s with the lid end of the line slack, then the
-    # line takes it up with a jerk (measured 315 N, 8x the weight) and the elastic nylon
-    # throws it up again.
-    world = held_world()
+    # line takes it up with a jerk (measured 355 N, 9.5x the weight, with either integrator)
+    # and the elastic nylon throws it up again.
+    world = held_world(integrator)
     hold = np.concatenate([world.truth().vehicle_position, np.zeros(6)])
     weight = world.params.load.mass * world.params.gravity
     world.set_load_velocity([0.0, 0.0, -4.0])  # upward (z down)
@@ -130,8 +139,9 @@ def test_a_load_thrown_upward_goes_slack_then_taut():
     assert np.max(lid_end[first_taut:]) > 3 * weight
 
 
-def test_the_same_seed_gives_the_same_trajectory_bit_for_bit():
-    params = WorldParams(wind=WindParams(speed=3.0, turbulence="light"))
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_the_same_seed_gives_the_same_trajectory_bit_for_bit(integrator):
+    params = WorldParams(wind=WindParams(speed=3.0, turbulence="light"), line_integrator=integrator)
     runs = []
     for seed in (7, 7, 8):
         world = World(params, seed=seed)
