@@ -10,7 +10,15 @@ from slung_env.maneuvers import MANEUVER_DEFAULTS
 
 GUIDANCE_PERIOD = 0.1  # [s], Sec. 6.1
 
-register(id="SlungLoad-v0", entry_point="slung_env.env:SlungLoadEnv")  # maneuver= keyword
+# each id's vector entry point is the native batch: gym.make_vec(id, num_envs=N,
+# vectorization_mode="vector_entry_point", **kwargs) steps N envs in one compiled call
+VECTOR_ENTRY_POINT = "slung_env.vector_env:SlungLoadVectorEnv"
+
+register(  # maneuver= keyword
+    id="SlungLoad-v0",
+    entry_point="slung_env.env:SlungLoadEnv",
+    vector_entry_point=VECTOR_ENTRY_POINT,
+)
 for _name, _id in (
     ("hover", "SlungLoadHover-v0"),
     ("waypoint", "SlungLoadWaypoint-v0"),
@@ -20,6 +28,7 @@ for _name, _id in (
     register(
         id=_id,
         entry_point="slung_env.env:SlungLoadEnv",
+        vector_entry_point=VECTOR_ENTRY_POINT,
         max_episode_steps=round(MANEUVER_DEFAULTS[_name].duration / GUIDANCE_PERIOD),
         kwargs={"maneuver": _name},
     )

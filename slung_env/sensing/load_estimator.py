@@ -133,6 +133,14 @@ def _swing_rhs(th, ph, thd, phd, ax, ay, az, length, g, exact):  # pragma: no co
 @njit(cache=True)
 def _rk4(x, a, dt, length, g, exact, substeps):  # pragma: no cover - numba
     out = np.empty_like(x)
+    _rk4_into(x, a, dt, length, g, exact, substeps, out)
+    return out
+
+
+@njit(cache=True)
+def _rk4_into(x, a, dt, length, g, exact, substeps, out):  # pragma: no cover - numba
+    """RK4 of the swing states x (N, 4) over dt [s] with the hook acceleration a (3,) held,
+    `substeps` steps; writes out (N, 4)."""
     h = dt / substeps
     ax, ay, az = a[0], a[1], a[2]
     for i in range(x.shape[0]):
@@ -181,7 +189,6 @@ def _rk4(x, a, dt, length, g, exact, substeps):  # pragma: no cover - numba
             phd += h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
             th, ph = th_new, ph_new
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = th, ph, thd, phd
-    return out
 
 
 @njit(cache=True)
@@ -213,26 +220,38 @@ def _predict_ticks(
     """The UKF predict of `UnscentedKalmanFilter.predict` with the swing model, for every
     row of accelerations (k, 3), compiled. Writes xs (k, 4) and Ps (k, 4, 4); returns False
     if a covariance stops being finite or positive definite (the caller then falls back to
-    the checked path, or fails the episode)."""
+    the checked path, or fails the episode). Allocation-free inside the loop: it runs at the
+    flight-control rate for every env."""
     n = x.shape[0]
-    sigmas = np.empty((2 * n + 1, n))
-    chol = chol.copy()
+    points = 2 * n + 1
+    sigmas = np.empty((points, n))
+    propagated = np.empty((points, n))
+    mean = x.copy()
+    P = np.empty((n, n))
+    factor = chol.copy()
     for k in range(accelerations.shape[0]):
         for j in range(n):
-            sigmas[0, j] = x[j]
+            sigmas[0, j] = mean[j]
         for i in range(n):
             for j in range(n):
-                offset = scale * chol[j, i]  # the scaled columns of the factor
-                sigmas[1 + i, j] = x[j] + offset
-                sigmas[1 + n + i, j] = x[j] - offset
-        propagated = _rk4(sigmas, accelerations[k], dt, length, g, exact, substeps)
-        x = Wm @ propagated
-        d = propagated - x
-        P = (d.T * Wc) @ d + Q
-        P = 0.5 * (P + P.T)
-        if not cholesky_lower(P, chol):
+                offset = scale * factor[j, i]  # the scaled columns of the factor
+                sigmas[1 + i, j] = mean[j] + offset
+                sigmas[1 + n + i, j] = mean[j] - offset
+        _rk4_into(sigmas, accelerations[k], dt, length, g, exact, substeps, propagated)
+        for j in range(n):
+            total = 0.0
+            for p in range(points):
+                total += Wm[p] * propagated[p, j]
+            mean[j] = total
+        for a in range(n):
+            for b in range(a, n):
+                total = 0.0
+                for p in range(points):
+                    total += Wc[p] * (propagated[p, a] - mean[a]) * (propagated[p, b] - mean[b])
+                P[a, b] = P[b, a] = total + 0.5 * (Q[a, b] + Q[b, a])
+        if not cholesky_lower(P, factor):
             return False
-        xs[k] = x
+        xs[k] = mean
         Ps[k] = P
     return True
 

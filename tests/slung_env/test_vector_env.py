@@ -1,0 +1,185 @@
+"""SlungLoadVectorEnv: env i equals SlungLoadEnv with seed s + i in a SyncVectorEnv."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+from slung_env.env import DomainRandomization, SlungLoadEnv
+from slung_env.vector_env import SlungLoadVectorEnv
+
+# Round-off: the batch runs the same compiled physics and sensing kernels as the single env,
+# but a few reductions (norms, 3 x 3 products) are summed in another order, and differences of
+# a few ulp grow through the closed loop; 1e-9 relative (the contract) is far above them.
+RTOL = 1e-9
+
+
+def _compare(batch, reference, path="") -> None:
+    """Assert two (nested) results equal: arrays to RTOL, objects and masks exactly."""
+    if isinstance(reference, tuple):
+        for k, (x, y) in enumerate(zip(batch, reference, strict=True)):
+            _compare(x, y, f"{path}[{k}]")
+        return
+    if isinstance(reference, dict):
+        assert set(batch) == set(reference), f"{path}: keys differ {set(batch) ^ set(reference)}"
+        for key in reference:
+            _compare(batch[key], reference[key], f"{path}/{key}")
+        return
+    a, b = np.asarray(batch), np.asarray(reference)
+    assert a.shape == b.shape, f"{path}: shape {a.shape} != {b.shape}"
+    if b.dtype == object:
+        for x, y in zip(a, b, strict=True):
+            if isinstance(y, dict):
+                _compare(x, y, path)
+            elif isinstance(y, np.ndarray):
+                np.testing.assert_allclose(x, y, rtol=RTOL, atol=RTOL, err_msg=path)
+            else:
+                assert x == y, f"{path}: {x!r} != {y!r}"
+        return
+    assert a.dtype == b.dtype, f"{path}: dtype {a.dtype} != {b.dtype}"
+    if b.dtype == np.bool_ or np.issubdtype(b.dtype, np.integer):
+        np.testing.assert_array_equal(a, b, err_msg=path)
+    else:
+        np.testing.assert_allclose(a, b, rtol=RTOL, atol=RTOL, err_msg=path)
+
+
+def _policy(obs, rng, cable=14.15):
+    """Commands around the vehicle reference, noisy enough to swing the load."""
+    n = obs["time"].shape[0]
+    position = obs["reference_position"][:, 0] - np.array([0.0, 0.0, cable])
+    noise = rng.normal(0.0, 1.0, (n, 9)) * np.array([2, 2, 1, 1, 1, 0.5, 1, 1, 0.3])
+    return np.concatenate([position, np.zeros((n, 6))], axis=1) + noise
+
+
+def _run_side_by_side(n, steps, seed, autoreset=AutoresetMode.NEXT_STEP, env_id=None, **kw):
+    if env_id is None:
+        batch = SlungLoadVectorEnv(n, autoreset_mode=autoreset, **kw)
+        sync = SyncVectorEnv(
+            [lambda: SlungLoadEnv(**kw) for _ in range(n)], autoreset_mode=autoreset
+        )
+    else:
+        batch = gym.make_vec(env_id, n, vectorization_mode="vector_entry_point",
+                             autoreset_mode=autoreset, **kw)  # fmt: skip
+        sync = gym.make_vec(env_id, n, vectorization_mode="sync",
+                            vector_kwargs={"autoreset_mode": autoreset}, **kw)  # fmt: skip
+    results = [batch.reset(seed=seed), sync.reset(seed=seed)]
+    _compare(results[0], results[1], "reset")
+    rng = np.random.default_rng(seed)
+    dones = 0
+    for step in range(steps):
+        actions = _policy(results[1][0], rng)
+        results = [batch.step(actions), sync.step(actions)]
+        _compare(results[0], results[1], f"step {step}")
+        dones += int(np.sum(results[1][2] | results[1][3]))
+    return batch, sync, dones
+
+
+CASES = {
+    "true state": dict(maneuver="hover", observation_mode="true", duration=2.0),
+    "synthetic, wind and turbulence": dict(
+        maneuver="circle", observation_mode="synthetic", duration=2.5, wind_speed=4.0,
+        wind_direction=1.0, turbulence="moderate",
+    ),
+    "synthetic, randomized, maneuver mix": dict(
+        maneuver=("hover", "waypoint", "circle"), observation_mode="synthetic", duration=1.5,
+        turbulence="light",
+        randomization=DomainRandomization(
+            load_mass=(2.0, 6.0), cable_length=(10.0, 18.0), wind_speed=(0.0, 6.0)
+        ),
+    ),
+    "synthetic, error-free navigation, kicks": dict(
+        maneuver="hover", observation_mode="synthetic", navigation_errors=False,
+        kicks=None, duration=12.0,
+    ),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_batch_equals_sync_vector_env_of_single_envs_through_autoresets(case):
+    kw = CASES[case]
+    steps = 130 if kw["duration"] > 5 else 60
+    _, _, dones = _run_side_by_side(3, steps, seed=11, **kw)
+    assert dones >= 3  # every env went through at least one autoreset
+
+
+def test_same_step_autoreset_and_the_time_limit_of_the_registered_ids():
+    _, _, dones = _run_side_by_side(
+        2, 45, seed=3, autoreset=AutoresetMode.SAME_STEP, env_id="SlungLoadWaypoint-v0",
+        observation_mode="synthetic", max_episode_steps=20, turbulence="light",
+    )  # fmt: skip
+    assert dones == 4  # truncated at 20 steps by the TimeLimit, twice each
+
+
+def test_make_vec_finds_the_native_batch_for_every_registered_id():
+    for env_id in ("SlungLoad-v0", "SlungLoadHover-v0", "SlungLoadCircle-v0"):
+        envs = gym.make_vec(env_id, 4, vectorization_mode="vector_entry_point",
+                            observation_mode="synthetic")  # fmt: skip
+        assert isinstance(envs, SlungLoadVectorEnv) and envs.num_envs == 4
+        obs, _ = envs.reset(seed=0)
+        assert envs.observation_space.contains(obs)
+        assert envs.single_observation_space == SlungLoadEnv().observation_space
+        obs, *_ = envs.step(envs.action_space.sample() * 0 + _policy(obs, np.random.default_rng(0)))
+        assert envs.observation_space.contains(obs)
+        assert envs.max_episode_steps == gym.spec(env_id).max_episode_steps
+
+
+def test_a_broken_env_terminates_alone_with_its_failure():
+    kw = dict(maneuver="hover", observation_mode="synthetic", duration=3.0)
+    batch = SlungLoadVectorEnv(3, **kw)
+    sync = SyncVectorEnv([lambda: SlungLoadEnv(**kw) for _ in range(3)])
+    results = [batch.reset(seed=1), sync.reset(seed=1)]
+    batch._state.xl[1, 0] = np.nan  # the bucket of env 1 only
+    sync.envs[1].unwrapped._world._xl[0] = np.nan
+    rng = np.random.default_rng(1)
+    for step in range(4):
+        actions = _policy(results[1][0], rng)
+        results = [batch.step(actions), sync.step(actions)]
+        _compare(results[0], results[1], f"step {step}")
+        if step == 0:
+            terminated, info = results[0][2], results[0][4]
+            assert terminated.tolist() == [False, True, False]
+            assert info["failure"][1] == "t = 0.010 s: the load became non-finite"
+            assert np.all(np.isfinite(results[0][0]["load_position"]))  # the last good obs
+            assert results[0][1][1] < 0 and np.isfinite(results[0][1][1])
+
+
+def test_bad_input_is_refused_with_the_field_named():
+    with pytest.raises(ValueError, match="observation_mode: the batched env supports"):
+        SlungLoadVectorEnv(2)  # the single env's default is the camera
+    with pytest.raises(ValueError, match="charge_latency"):
+        SlungLoadVectorEnv(2, observation_mode="true", charge_latency=True)
+    with pytest.raises(ValueError, match="num_envs"):
+        SlungLoadVectorEnv(0, observation_mode="true")
+    with pytest.raises(ValueError, match="maneuver: unknown 'loop'"):
+        SlungLoadVectorEnv(2, observation_mode="true", maneuver="loop")  # the single env's
+    envs = SlungLoadVectorEnv(3, observation_mode="true")
+    with pytest.raises(RuntimeError, match="reset"):
+        envs.step(np.zeros((3, 9)))
+    obs, _ = envs.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions: expected shape \(3, 9\)"):
+        envs.step(np.zeros((2, 9)))
+    actions = _policy(obs, np.random.default_rng(0))
+    actions[2, 4] = np.nan
+    with pytest.raises(ValueError, match=r"env 2: action: commanded velocity\[1\] is not finite"):
+        envs.step(actions)
+    with pytest.raises(ValueError, match="seed: a list must have num_envs=3"):
+        envs.reset(seed=[1, 2])
+
+
+def test_seeded_batches_are_reproducible_and_seeds_are_s_plus_i():
+    kw = dict(maneuver="circle", observation_mode="synthetic", turbulence="light")
+    a, b = SlungLoadVectorEnv(2, **kw), SlungLoadVectorEnv(2, **kw)
+    oa, _ = a.reset(seed=7)
+    ob, _ = b.reset(seed=[7, 8])
+    for _ in range(15):
+        actions = _policy(oa, np.random.default_rng(0))
+        oa, ra, *_ = a.step(actions)
+        ob, rb, *_ = b.step(actions)
+    for key in oa:
+        np.testing.assert_array_equal(oa[key], ob[key])
+    np.testing.assert_array_equal(ra, rb)
+    assert a.get_attr("task") == a.tasks and len(a.tasks) == 2
+    with pytest.raises(ValueError, match="private"):
+        a.get_attr("_world")
