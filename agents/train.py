@@ -1,38 +1,51 @@
 """slung-train: PPO (or SAC) on the slung-load env, with evaluation, checkpoints and resume.
 
-The agent sees `slung_env.wrappers.learner_env`: a normalized 3-D offset of the vehicle's
-reference position (a = 0 is the reference follower) and the flat observation with positions
-relative to the load reference (VecNormalize scales both the observation and the reward).
-The reward is the env's: minus the paper's eq. 67 cost on the true state, the objective the
-planners minimize.
+The agent sees what `slung_env.wrappers.learner_env` gives: a normalized 3-D offset of the
+vehicle's reference position (a = 0 is the reference follower) and the flat observation with
+positions relative to the load reference (VecNormalize scales both the observation and the
+reward). The reward is the env's: minus the paper's eq. 67 cost on the true state, the
+objective the planners minimize.
+
+The `--num-envs` N training envs run in this one process as one batch, `make_training_env`:
+the native `slung_env.vector_env.SlungLoadVectorEnv` (one compiled call steps all N;
+`vector_backend="native"`, the default) or
+a gymnasium SyncVectorEnv of N single envs (`vector_backend="sync"`), both in SAME_STEP
+autoreset mode under `learner_vector_env`, handed to stable-baselines3 through
+`agents.vec_env.GymnasiumVecEnv` (+ VecMonitor, VecNormalize).
 
 Every `checkpoint_every` steps the model and the normalization statistics are saved; a run
-restarted with the same `--out` resumes from the last checkpoint and keeps its step count.
-Evaluation on held-out seeds (10_000 + i) every `eval_every` steps gives the learning curve.
-The run directory holds config.json, model.zip, vecnormalize.pkl, evaluations.json and
-learning_curve.png.
+restarted with the same `--out` resumes from the last checkpoint and keeps its step count
+(only `--timesteps` and `--vector-backend` may change). Evaluation on held-out seeds
+(10_000 + i, single envs) every `eval_every` steps gives the learning curve. The run directory
+holds config.json, model.zip, vecnormalize.pkl, evaluations.json and learning_curve.png.
 
-    slung-train --out runs/ppo --timesteps 400000 --num-envs 2
+    slung-train --out runs/ppo --timesteps 400000 --num-envs 8
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
+from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 from tqdm import tqdm
 
 from slung_env.env import DomainRandomization, SlungLoadEnv
 from slung_env.maneuvers import MANEUVER_NAMES
-from slung_env.wrappers import learner_env
+from slung_env.vector_env import SlungLoadVectorEnv
+from slung_env.wrappers import learner_env, learner_vector_env
 
 Algorithm = Literal["ppo", "sac"]
+VectorBackend = Literal["native", "sync"]
+VECTOR_BACKENDS = ("native", "sync")
 EVAL_SEED_OFFSET = 10_000  # held-out seeds: never used for training episodes
+RESUMABLE_CHANGES = ("timesteps", "vector_backend")  # what a resumed run may change
 
 
 @dataclass(frozen=True)
@@ -42,7 +55,8 @@ class TrainConfig:
     algorithm: Algorithm = "ppo"
     maneuvers: tuple[str, ...] = ("hover", "waypoint", "circle")  # a mix, one per reset
     observation_mode: str = "synthetic"  # the fast mode of the same pipeline
-    num_envs: int = 2  # subprocess envs, one per core here
+    num_envs: int = 2  # training envs, stepped as one batch in this process
+    vector_backend: VectorBackend = "native"  # the batch: native SlungLoadVectorEnv, or "sync"
     timesteps: int = 400_000
     seed: int = 0
     domain_randomization: bool = True
@@ -64,6 +78,10 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.algorithm not in ("ppo", "sac"):
             raise ValueError(f"algorithm: must be 'ppo' or 'sac', got {self.algorithm!r}")
+        if self.vector_backend not in VECTOR_BACKENDS:
+            raise ValueError(
+                f"vector_backend: must be one of {VECTOR_BACKENDS}, got {self.vector_backend!r}"
+            )
         for name in self.maneuvers:
             if name not in MANEUVER_NAMES:
                 raise ValueError(f"maneuvers: unknown {name!r}; known: {MANEUVER_NAMES}")
@@ -85,27 +103,50 @@ RANDOMIZATION = DomainRandomization(
 )  # E: a broad, plausible spread
 
 
+def _env_kwargs(config: TrainConfig, evaluation: bool = False) -> dict[str, Any]:
+    """The SlungLoadEnv keywords of a run (the native batch takes the same)."""
+    return {
+        "maneuver": config.maneuvers,
+        "observation_mode": config.observation_mode,
+        "randomization": RANDOMIZATION if config.domain_randomization and not evaluation else None,
+    }
+
+
 def make_env(config: TrainConfig, evaluation: bool = False):
-    """A factory of the learner env (picklable for subprocess vector envs)."""
+    """A factory of the single learner env (evaluation runs on these)."""
 
     def factory():
-        env = SlungLoadEnv(
-            config.maneuvers,
-            observation_mode=config.observation_mode,
-            randomization=RANDOMIZATION if config.domain_randomization and not evaluation else None,
-        )
-        return learner_env(env)
+        return learner_env(SlungLoadEnv(**_env_kwargs(config, evaluation)))
 
     return factory
 
 
-def _vec_env(config: TrainConfig, evaluation: bool = False):
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+def make_training_env(config: TrainConfig) -> VectorEnv:
+    """The `num_envs` training envs as the learner sees them: a gymnasium VectorEnv in SAME_STEP
+    autoreset mode, actions (N, 3) in [-1, 1], observations (N, D) float32.
 
-    factories = [make_env(config, evaluation) for _ in range(config.num_envs)]
-    if evaluation or config.num_envs == 1:
-        return DummyVecEnv(factories[:1])
-    return SubprocVecEnv(factories)
+    The one place that picks the batch (`config.vector_backend`): "native" is
+    `slung_env.vector_env.SlungLoadVectorEnv` (one compiled call steps all N); "sync" is a
+    SyncVectorEnv of N single SlungLoadEnvs, also what "native" means for the camera mode
+    (the native batch does not render frames).
+    """
+    kwargs = _env_kwargs(config)
+    same_step = AutoresetMode.SAME_STEP
+    if config.vector_backend == "native" and config.observation_mode != "camera":
+        batch: VectorEnv = SlungLoadVectorEnv(config.num_envs, autoreset_mode=same_step, **kwargs)
+    else:
+        factory = functools.partial(SlungLoadEnv, **kwargs)
+        batch = SyncVectorEnv([factory] * config.num_envs, autoreset_mode=same_step)
+    return learner_vector_env(batch)
+
+
+def _vec_env(config: TrainConfig):
+    """The training envs for stable-baselines3: GymnasiumVecEnv + VecMonitor (episode stats)."""
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from agents.vec_env import GymnasiumVecEnv
+
+    return VecMonitor(GymnasiumVecEnv(make_training_env(config), info_keys=()))
 
 
 def _algorithm(config: TrainConfig, env, run: Path):
@@ -160,9 +201,10 @@ def train(config: TrainConfig, run: Path, progress: bool = True) -> Path:
     log_path = run / "evaluations.json"
     saved = run / "config.json"
     if saved.exists():
-        before = {k: v for k, v in json.loads(saved.read_text()).items() if k != "timesteps"}
-        now = {k: v for k, v in _config_json(config).items() if k != "timesteps"}
-        if before != now:  # only the budget may change when resuming
+        stored = json.loads(saved.read_text()).items()
+        before = {k: v for k, v in stored if k not in RESUMABLE_CHANGES}
+        now = {k: v for k, v in _config_json(config).items() if k not in RESUMABLE_CHANGES}
+        if before != now:  # only the budget (and the backend) may change when resuming
             raise ValueError(f"config: {saved} holds a different configuration; use another --out")
     saved.write_text(json.dumps(_config_json(config), indent=1))
     env = _vec_env(config)
@@ -259,7 +301,15 @@ def main(argv: list[str] | None = None) -> int:
         default=defaults.observation_mode,
         choices=("synthetic", "true", "camera"),
     )
-    parser.add_argument("--num-envs", type=int, default=defaults.num_envs)
+    parser.add_argument(
+        "--num-envs", type=int, default=defaults.num_envs, help="envs stepped as one batch"
+    )
+    parser.add_argument(
+        "--vector-backend",
+        choices=VECTOR_BACKENDS,
+        default=defaults.vector_backend,
+        help="native: SlungLoadVectorEnv (one compiled batch); sync: SyncVectorEnv",
+    )
     parser.add_argument("--timesteps", type=int, default=defaults.timesteps)
     parser.add_argument("--seed", type=int, default=defaults.seed)
     parser.add_argument("--no-randomization", action="store_true")
@@ -276,6 +326,7 @@ def main(argv: list[str] | None = None) -> int:
             maneuvers=tuple(args.maneuvers),
             observation_mode=args.observation_mode,
             num_envs=args.num_envs,
+            vector_backend=args.vector_backend,
             timesteps=args.timesteps,
             seed=args.seed,
             domain_randomization=not args.no_randomization,
@@ -299,4 +350,4 @@ if __name__ == "__main__":
     raise SystemExit(main())
 
 
-__all__ = ["TrainConfig", "evaluate", "main", "make_env", "train"]
+__all__ = ["TrainConfig", "evaluate", "main", "make_env", "make_training_env", "train"]
