@@ -30,6 +30,7 @@ from slung_env.vector_env import SlungLoadVectorEnv
 
 MANEUVERS = ("hover", "waypoint", "circle")
 SIZES = (1, 16, 64, 256)
+QUICK_SIZES = (1, 16)
 STEPS, REPEATS = 200, 5  # batch steps (single-env steps x 4) per run, runs per case: full
 QUICK_STEPS, QUICK_REPEATS = 20, 2  # the same for quick=True
 SINGLE_FACTOR = 4  # the single env runs SINGLE_FACTOR x steps per run (it is fast per call)
@@ -63,16 +64,18 @@ def batch_steps(envs: SlungLoadVectorEnv, steps: int, rng: np.random.Generator) 
     return time.perf_counter() - t0
 
 
-def speed_rows(steps: int, repeats: int, progress: bool) -> list[tuple[str, str, int, float]]:
-    """(mode, case, threads, env-steps/s) for the single env and every batch case."""
+def speed_rows(
+    steps: int, repeats: int, progress: bool, sizes: tuple[int, ...] = SIZES
+) -> list[tuple[str, str, int, float]]:
+    """(mode, case, threads, env-steps/s) for the single env and every batch size."""
     cores = numba.config.NUMBA_NUM_THREADS
     rng = np.random.default_rng(0)
     cases = []
     for mode in ("true", "synthetic"):
         cases.append((mode, "single", 1, SlungLoadEnv(MANEUVERS, observation_mode=mode)))
-        for n in SIZES:
+        for n in sizes:
             cases.append((mode, f"batch N={n}", 1, None, n))
-        cases.append((mode, f"batch N={SIZES[-1]}", cores, None, SIZES[-1]))
+        cases.append((mode, f"batch N={sizes[-1]}", cores, None, sizes[-1]))
     envs = {}
     for case in cases:
         mode = case[0]
@@ -100,15 +103,15 @@ def speed_rows(steps: int, repeats: int, progress: bool) -> list[tuple[str, str,
     return [(c[0], c[1], c[2], steps / float(np.median(walls[k]))) for k, c in enumerate(cases)]
 
 
-def memory_per_env() -> float:
-    """MB of resident memory per env in the batch (N = 16 -> 256, after a reset and steps)."""
+def memory_per_env(small: int = 16, large: int = 256) -> float:
+    """MB of resident memory per env in the batch (N = small -> large, after steps)."""
     rng = np.random.default_rng(1)
-    small = SlungLoadVectorEnv(16, maneuver=MANEUVERS, observation_mode="synthetic")
-    batch_steps(small, 5, rng)
+    first = SlungLoadVectorEnv(small, maneuver=MANEUVERS, observation_mode="synthetic")
+    batch_steps(first, 5, rng)
     before = resident_megabytes()
-    large = SlungLoadVectorEnv(256, maneuver=MANEUVERS, observation_mode="synthetic")
-    batch_steps(large, 5, rng)
-    return (resident_megabytes() - before) / (256 - 16)
+    second = SlungLoadVectorEnv(large, maneuver=MANEUVERS, observation_mode="synthetic")
+    batch_steps(second, 5, rng)
+    return (resident_megabytes() - before) / (large - small)
 
 
 _COMPILE_PROBE = """
@@ -138,14 +141,18 @@ def compile_seconds() -> tuple[float, float]:
 def vector_table(quick: bool = False, progress: bool = True) -> BenchmarkTable:
     """Env-steps/s of the batch against the single env, per mode and size (entry point)."""
     steps, repeats = (QUICK_STEPS, QUICK_REPEATS) if quick else (STEPS, REPEATS)
-    rows = speed_rows(steps, repeats, progress)
+    rows = speed_rows(steps, repeats, progress, QUICK_SIZES if quick else SIZES)
     single = {mode: rate for mode, case, _, rate in rows if case == "single"}
     cells = [
-        (mode, case, str(threads), f"{rate:,.0f}", f"{rate / single[mode]:.1f}")
+        (mode, case, str(threads), f"{rate:,.0f}", f"{rate / single[mode]:.2f}")
         for mode, case, threads, rate in rows
     ]
-    memory = memory_per_env()
-    first, second = compile_seconds()
+    memory = memory_per_env(*QUICK_SIZES) if quick else memory_per_env()
+    # the cold compile takes minutes: measured by the full run only
+    compiled = "not measured (quick)"
+    if not quick:
+        first, second = compile_seconds()
+        compiled = f"{first:.0f} s; the second step: {second * 1e3:.1f} ms"
     return BenchmarkTable(
         name="vector",
         title="Batched env: env-steps per second against the single env (maneuver mix)",
@@ -154,7 +161,6 @@ def vector_table(quick: bool = False, progress: bool = True) -> BenchmarkTable:
         notes=(
             f"Random commands about each vehicle; {steps} batch steps per run, median of "
             f"{repeats} runs, cases interleaved. Memory in the batch: {memory * 1e3:.0f} kB per "
-            f"env. numba's cold first step (empty cache, fresh process): {first:.1f} s; "
-            f"the second: {second * 1e3:.1f} ms."
+            f"env. numba's cold first step (empty cache, fresh process): {compiled}."
         ),
     )

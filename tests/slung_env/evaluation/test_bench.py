@@ -21,6 +21,8 @@ RATIO = {
     "world": "speed / 5 segments'",
     "detector": "time / ours (full frame)",
     "env": "speed / true's",
+    "vector": "speed / single env's",
+    "training": "speed / sync's",
 }
 
 
