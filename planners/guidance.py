@@ -14,7 +14,19 @@ Every guidance period the controller
    controller that holds the command with constant acceleration over the period reproduces
    the plan's first interval; converted from the attachment point back to the centre of mass.
 If the solve fails or gives non-finite numbers, the last good plan is kept and evaluated at the
-current time, and `diagnostics["plan_ok"]` says so.
+current time, and `diagnostics["plan_ok"]` says so. An observation unfit to plan from is treated
+the same way, with what was wrong in `diagnostics["plan_message"]`, before any solve:
+- a non-finite entry (a non-finite time: the previous one plus a guidance period is used; a
+  non-finite or zero attitude: the last good attitude's attachment offset);
+- a load estimate that is not physically a load on the line: its distance from the hook off
+  the cable length by more than `length_tolerance` (25 %) of it, or not below the hook. Such
+  an estimate (a wrong frame, a diverged filter) used to give a confident plan, e.g. a
+  9.6 m/s^2 dive towards a load 100 m away, which then became the last good plan.
+Only the solver's documented failures count as a failed solve: `IntegrationError` (a step of
+the model that cannot be taken, also in the initial rollout), a `DDPResult` that is not
+`success`, and `FloatingPointError` (under `np.errstate(all="raise")`; the DDP's line search
+treats it alike). A `ValueError` from the project's own checks inside the solve is a bug and
+propagates.
 """
 
 from __future__ import annotations
@@ -46,6 +58,12 @@ from slung_env.observation import (
 )
 
 DiscretizationName = Literal["vi", "euler"]
+# [-] how far the load estimate's distance from the hook may be off the cable length, as a
+# fraction of it (3.5 m of the 14.15 m line). Wide enough for a real line and estimate: the
+# world's randomized lines (agents/train.py: 12-16 m against the nominal 14 m, 15 %), the
+# line's stretch (2 cm static, decimetres in a jerk), a briefly slack line, the estimator's
+# centimetres; far from what a wrong frame or a diverged filter gives (0 m, 100 m).
+LENGTH_TOLERANCE = 0.25
 DISCRETIZATIONS: dict[str, type[Discretization]] = {
     "vi": MidpointVI,
     "euler": EulerDiscretization,
@@ -113,6 +131,7 @@ class DDPGuidance(ControllerBase):
     """
 
     name = "ddp"
+    length_tolerance: float = LENGTH_TOLERANCE  # see LENGTH_TOLERANCE
 
     def __init__(
         self,
@@ -163,17 +182,26 @@ class DDPGuidance(ControllerBase):
             self.model = EulerDiscretization(system, self.dt)
         self.plan = None
         self.last_result = None
+        # what a non-finite time or attitude falls back on: the previous time + one period
+        # (the reset's time first) and the last good attachment offset (level first)
+        t0 = float(np.asarray(obs[TIME], dtype=np.float64).reshape(-1)[0])
+        self._next_time = t0 if np.isfinite(t0) else 0.0
+        self._offset = np.asarray(task.attachment_offset, dtype=np.float64).copy()
 
     def _act_impl(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
-        t = float(obs[TIME][0])
-        rotation = quaternion_to_matrix(obs[VEHICLE_ATTITUDE])
-        offset = rotation @ np.asarray(self.task.attachment_offset, dtype=np.float64)
+        problem, t, offset = self._read_input(obs)
+        self._next_time = t + self.task.guidance_period
         self.diagnostics = {"plan_ok": True, "plan_message": ""}
-        try:
-            plan, result = self._solve(t, obs, offset)
-        except (IntegrationError, ValueError, FloatingPointError) as err:
-            plan, result = None, None
-            self.diagnostics.update(plan_ok=False, plan_message=str(err))
+        plan, result = None, None
+        if problem:
+            self.diagnostics.update(plan_ok=False, plan_message=problem)
+        else:
+            try:
+                plan, result = self._solve(t, obs, offset)
+            except (IntegrationError, FloatingPointError) as err:
+                # the solver's documented failures only (module docstring): a ValueError from
+                # the project's own checks is a bug and must surface
+                self.diagnostics.update(plan_ok=False, plan_message=str(err))
         if plan is not None and not (
             np.all(np.isfinite(plan.xs)) and np.all(np.isfinite(plan.us)) and result.success
         ):
@@ -194,6 +222,51 @@ class DDPGuidance(ControllerBase):
             return make_action(ref.position, ref.velocity, ref.acceleration)
         position, velocity, acceleration = self.plan.vehicle_command(t)
         return make_action(position - offset, velocity, acceleration)
+
+    # -- input ------------------------------------------------------------------------------
+
+    def _read_input(self, obs: dict[str, np.ndarray]) -> tuple[str, float, np.ndarray]:
+        """(problem, t, offset): what makes `obs` unfit to plan from ("" if nothing), the time
+        [s] and the attachment offset (3,) NED [m] to command with (the fallbacks when the
+        observation's are not finite)."""
+        problems = []
+        t = float(np.asarray(obs[TIME], dtype=np.float64).reshape(-1)[0])
+        if not np.isfinite(t):
+            problems.append(f"{TIME}: not finite ({t!r}); using the previous time + one period")
+            t = self._next_time
+        q = np.asarray(obs[VEHICLE_ATTITUDE], dtype=np.float64)
+        if q.shape == (4,) and np.all(np.isfinite(q)) and np.linalg.norm(q) > 0.0:
+            self._offset = quaternion_to_matrix(q) @ np.asarray(
+                self.task.attachment_offset, dtype=np.float64
+            )
+        else:
+            problems.append(
+                f"{VEHICLE_ATTITUDE}: not a finite nonzero quaternion ({q}); using the last good "
+                "attitude's attachment offset"
+            )
+        offset = self._offset
+        values = {}
+        for key in (VEHICLE_POSITION, VEHICLE_VELOCITY, LOAD_POSITION, LOAD_VELOCITY):
+            values[key] = np.asarray(obs[key], dtype=np.float64)
+            if not np.all(np.isfinite(values[key])):
+                problems.append(f"{key}: not finite ({values[key]})")
+        if not problems:
+            # physical consistency: the load estimate hangs on the line below the hook
+            d = values[LOAD_POSITION] - (values[VEHICLE_POSITION] + offset)
+            distance, length = float(np.linalg.norm(d)), self.task.cable_length
+            allowed = self.length_tolerance * length
+            if abs(distance - length) > allowed:
+                problems.append(
+                    f"load estimate: hook-to-load distance {distance:.3f} m is not within "
+                    f"{allowed:.2f} m ({self.length_tolerance:.0%}) of the cable length "
+                    f"{length:.3f} m; it cannot be projected onto the cable consistently"
+                )
+            if d[2] <= 0.0:
+                problems.append(
+                    f"load estimate: not below the hook ({-d[2]:.3f} m above it, NED down "
+                    "positive); the model's pendulum would hang inverted"
+                )
+        return "; ".join(problems), t, offset
 
     # -- one receding-horizon cycle ---------------------------------------------------------
 

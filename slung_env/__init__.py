@@ -6,8 +6,6 @@ Never imports `planners` or `agents`; controllers are found through the entry-po
 
 from gymnasium.envs.registration import register
 
-from slung_env.maneuvers import MANEUVER_DEFAULTS
-
 GUIDANCE_PERIOD = 0.1  # [s], Sec. 6.1
 
 # each id's vector entry point is the native batch: gym.make_vec(id, num_envs=N,
@@ -16,7 +14,7 @@ VECTOR_ENTRY_POINT = "slung_env.vector_env:SlungLoadVectorEnv"
 
 register(  # maneuver= keyword
     id="SlungLoad-v0",
-    entry_point="slung_env.env:SlungLoadEnv",
+    entry_point="slung_env.env:make_time_limited",
     vector_entry_point=VECTOR_ENTRY_POINT,
 )
 for _name, _id in (
@@ -25,10 +23,14 @@ for _name, _id in (
     ("circle", "SlungLoadCircle-v0"),
     ("waypoint_smooth", "SlungLoadWaypointSmooth-v0"),
 ):
+    # no max_episode_steps here: a fixed count cannot follow gym.make's guidance_period and
+    # duration (it cut episodes short). The entry point wraps the env in a TimeLimit at the
+    # maneuver's end for the arguments given (env.spec.max_episode_steps tells it), and the
+    # native batch, given no count by gym.make_vec, truncates there by itself: see
+    # slung_env.env.make_time_limited
     register(
         id=_id,
-        entry_point="slung_env.env:SlungLoadEnv",
+        entry_point="slung_env.env:make_time_limited",
         vector_entry_point=VECTOR_ENTRY_POINT,
-        max_episode_steps=round(MANEUVER_DEFAULTS[_name].duration / GUIDANCE_PERIOD),
         kwargs={"maneuver": _name},
     )

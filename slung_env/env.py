@@ -45,8 +45,14 @@ Hovering with the load at rest at the maneuver's first reference point.
 
 ## Episode End
 Termination: ground contact of the vehicle or the load (z >= 0), or a non-finite state
-(`info["failure"]` says which). Truncation: the end of the maneuver (`max_episode_steps` of
-the registered ids).
+(`info["failure"]` says which). Truncation: the env truncates itself at the first step at or
+after the maneuver's end (`episode_steps` steps, whatever `guidance_period` and `duration`);
+`gym.make` of a registered id adds a TimeLimit at that same step, so that
+`env.spec.max_episode_steps` tells it (the registered specs carry none). After either,
+`step` raises RuntimeError until `reset()`.
+
+`reset(seed=..., options=...)`: `options` must be None or a dict of `RESET_OPTIONS` keys
+(none yet, so {}); an unknown key raises ValueError naming it.
 
 ## Arguments
 maneuver ("hover", "waypoint", "circle", "waypoint_smooth"), kicks (override the maneuver's),
@@ -55,6 +61,8 @@ wind_speed [m/s], wind_direction [rad], turbulence ("none", "light", "moderate",
 observation_mode ("camera", "synthetic", "true"), navigation_errors (bool), camera_scale
 (render every n-th pixel), guidance_period [s], world (`WorldParams`), sensing
 (`SensingParams`), randomization (`DomainRandomization`), charge_latency (bool), render_mode.
+Each is type-checked: a flag must be a bool (numpy's too; "off" is refused, not truthy), a
+name a str, a number a number; a wrong one raises ValueError naming the argument.
 
 ## Version History
 - v0: first version.
@@ -87,8 +95,9 @@ from slung_env.scene import camera_panel, render_scene
 from slung_env.sensing.camera_sensor import CameraSensor
 from slung_env.sensing.navigation import NavigationErrorParams
 from slung_env.sensing.pipeline import LoadSensing, SensedState, SensingParams
+from slung_env.sim.cable import CABLE_LENGTH_RANGE
 from slung_env.sim.wind import WindParams
-from slung_env.sim.world import SimulationError, Truth, World, WorldParams
+from slung_env.sim.world import SimulationError, Truth, World, WorldParams, physics_substeps
 
 ObservationMode = Literal["true", "synthetic", "camera"]
 OBSERVATION_MODES = ("camera", "synthetic", "true")
@@ -98,6 +107,7 @@ SWING_RATES = "swing_rates"
 REFERENCE_POSITION = "reference_position"
 REFERENCE_VELOCITY = "reference_velocity"
 POSITION_BOUND = 1e4  # [m] the commanded-position box; far beyond any maneuver
+RESET_OPTIONS: tuple[str, ...] = ()  # the keys `reset(options=...)` accepts: none yet
 
 
 @dataclass(frozen=True)
@@ -117,6 +127,16 @@ class DomainRandomization:
             if r is None:
                 continue
             low, high = (float(v) for v in r)
+            if name == "cable_length":
+                # CableParams' range: shorter lines leave the model (a 1e-6 m one hung the
+                # world's step), see slung_env.sim.cable.CABLE_LENGTH_RANGE
+                lo, hi = CABLE_LENGTH_RANGE
+                if not (lo <= low <= high <= hi):
+                    raise ValueError(
+                        f"cable_length: expected a range (low, high) within [{lo}, {hi}] m "
+                        f"(CableParams.length's) with low <= high, got {r!r}"
+                    )
+                continue
             minimum = 0.0 if name == "wind_speed" else 1e-9
             if not (np.isfinite(low) and np.isfinite(high) and minimum <= low <= high):
                 raise ValueError(
@@ -169,11 +189,40 @@ class SlungLoadEnv(gym.Env):
         charge_latency: bool = False,
         render_mode: str | None = None,
     ) -> None:
-        names = (maneuver,) if isinstance(maneuver, str) else tuple(maneuver)
+        if isinstance(maneuver, str):
+            names: tuple = (maneuver,)
+        elif isinstance(maneuver, tuple | list):
+            names = tuple(maneuver)
+        else:
+            raise ValueError(
+                f"maneuver: must be a name or a tuple of names, got {type(maneuver).__name__} "
+                f"{maneuver!r}"
+            )
         for name in names or ("",):
-            if name not in MANEUVER_NAMES:
+            if not isinstance(name, str) or name not in MANEUVER_NAMES:
                 raise ValueError(f"maneuver: unknown {name!r}; known: {', '.join(MANEUVER_NAMES)}")
-        if observation_mode not in OBSERVATION_MODES:
+        for flag, value in (
+            ("navigation_errors", navigation_errors),
+            ("charge_latency", charge_latency),
+        ):
+            # a truthy string ("off") would silently mean True
+            if not isinstance(value, bool | np.bool_):
+                raise ValueError(f"{flag}: must be a bool, got {type(value).__name__} {value!r}")
+        for number, value in (("guidance_period", guidance_period), ("duration", duration)):
+            if number == "duration" and value is None:
+                continue
+            if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
+                raise ValueError(
+                    f"{number}: must be a number of seconds, got {type(value).__name__} {value!r}"
+                )
+        for name, value, kind in (
+            ("world", world, WorldParams),
+            ("sensing", sensing, SensingParams),
+            ("randomization", randomization, DomainRandomization),
+        ):
+            if value is not None and not isinstance(value, kind):
+                raise ValueError(f"{name}: expected a {kind.__name__} or None, got {type(value)}")
+        if not isinstance(observation_mode, str) or observation_mode not in OBSERVATION_MODES:
             raise ValueError(
                 f"observation_mode: must be one of {OBSERVATION_MODES}, got {observation_mode!r}"
             )
@@ -190,17 +239,19 @@ class SlungLoadEnv(gym.Env):
         base = world or WorldParams()
         wind = WindParams(speed=wind_speed, direction=wind_direction, turbulence=turbulence)
         self.world_params = dataclasses.replace(base, wind=wind)
+        physics_substeps(self.world_params)  # a world too fine to step: refused here already
         ticks = guidance_period * self.world_params.controller.rate
-        if not (guidance_period > 0 and abs(ticks - round(ticks)) < 1e-9 and round(ticks) >= 1):
+        if not (
+            np.isfinite(guidance_period)
+            and guidance_period > 0
+            and abs(ticks - round(ticks)) < 1e-9
+            and round(ticks) >= 1
+        ):
             raise ValueError(
                 f"guidance_period: must be a positive multiple of the flight controller's "
                 f"period {1 / self.world_params.controller.rate} s, got {guidance_period!r}"
             )
         self.guidance_period = float(guidance_period)
-        if randomization is not None and not isinstance(randomization, DomainRandomization):
-            raise ValueError(
-                f"randomization: expected a DomainRandomization, got {type(randomization)}"
-            )
         self.randomization = randomization
         sensing = sensing or SensingParams()
         navigation = sensing.navigation if navigation_errors else NavigationErrorParams.error_free()
@@ -261,13 +312,31 @@ class SlungLoadEnv(gym.Env):
         self._world: World | None = None
         self._truth: Truth | None = None
         self._kicks: list[Kick] = []
+        # "terminated" or "truncated" once the episode has ended: step refuses until reset
+        self._ended = ""
 
     @property
     def dt(self) -> float:
         """The control step [s] (one guidance period)."""
         return self.guidance_period
 
+    @property
+    def episode_steps(self) -> int:
+        """The steps of the longest episode: `step` truncates at the first time >= the
+        maneuver's end (the longest maneuver of a mix)."""
+        return max(
+            int(np.ceil((t.episode_length - 1e-9) / self.guidance_period)) for t in self.tasks
+        )
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Start an episode. `options`: None or a dict of RESET_OPTIONS (none yet: {})."""
+        if options is not None:
+            if not isinstance(options, dict):
+                raise ValueError(f"options: must be None or a dict, got {type(options).__name__}")
+            unknown = sorted(str(k) for k in options if k not in RESET_OPTIONS)
+            if unknown:
+                allowed = ", ".join(RESET_OPTIONS) or "none (pass None or {})"
+                raise ValueError(f"options: unknown key(s) {unknown}; allowed: {allowed}")
         super().reset(seed=seed)
         if len(self.maneuvers) > 1:
             choice = int(self.np_random.integers(len(self.maneuvers)))
@@ -299,12 +368,18 @@ class SlungLoadEnv(gym.Env):
         self._kicks = list(self.maneuver.kicks)
         self._apply_kicks()
         self._sensed = self._sensing.reset(self._truth)
+        self._ended = ""
         info = {"task": self.task, "truth": dataclasses.asdict(self._truth), "randomized": drawn}
         return self._observation(self._sensed), info
 
     def step(self, action):
         if self._world is None:
             raise RuntimeError("step: call reset() first")
+        if self._ended:
+            raise RuntimeError(
+                f"step: the episode has ended ({self._ended}) at t = {self._truth.time:.3f} s; "
+                "call reset() to start a new one"
+            )
         position, velocity, acceleration = split_action(action)
         command, saturated = self._saturate(position, velocity, acceleration)
         before = self._running_cost(self._truth)
@@ -336,6 +411,7 @@ class SlungLoadEnv(gym.Env):
             "slack": self._truth.slack,
         }
         truncated = not terminated and self._truth.time >= self.task.episode_length - 1e-9
+        self._ended = "terminated" if terminated else "truncated" if truncated else ""
         info["frames"], info["detections"] = self._sensed.frames, self._sensed.detections
         # the last applied measurement, camera -> lid unit vector (body); zeros before any
         detection = self._sensed.detection
@@ -427,6 +503,21 @@ class SlungLoadEnv(gym.Env):
             REFERENCE_POSITION: np.asarray(ref.position, dtype=np.float64),
             REFERENCE_VELOCITY: np.asarray(ref.velocity, dtype=np.float64),
         }
+
+
+def make_time_limited(**kwargs: Any) -> gym.Env:
+    """The registered ids' entry point: `SlungLoadEnv(**kwargs)` in gymnasium's TimeLimit at
+    `episode_steps`, the step at which the env truncates itself at the maneuver's end.
+
+    Why not a `max_episode_steps` in the registration: a fixed count cannot follow the
+    `guidance_period` and `duration` given to `gym.make` (0.05 s stopped the hover at 45 s of
+    90, duration=120 was cut at 900 steps). Built here, the TimeLimit never cuts an episode
+    short and `env.spec.max_episode_steps` tells the true length. The registered spec has no
+    `max_episode_steps`, so `gym.make_vec(..., vectorization_mode="vector_entry_point")` gives
+    the batch none: it truncates at the maneuver's end by itself, as the single env does.
+    """
+    env = SlungLoadEnv(**kwargs)
+    return gym.wrappers.TimeLimit(env, env.episode_steps)
 
 
 def _maneuver(name: str, kicks: tuple[Kick, ...] | None, duration: float | None):

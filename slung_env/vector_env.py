@@ -107,19 +107,20 @@ class SlungLoadVectorEnv(VectorEnv):
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
             raise ValueError(f"num_envs: must be an integer >= 1, got {num_envs!r}")
-        mode = kwargs.get("observation_mode", "camera")
+        first = SlungLoadEnv(**kwargs)  # refuses what the single env refuses, in its words
+        mode = first.observation_mode
         if mode not in BATCH_MODES:
             raise ValueError(
                 f"observation_mode: the batched env supports {BATCH_MODES}, got {mode!r}; "
                 "'camera' renders a frame per env and step: use gym.make_vec(..., "
                 "vectorization_mode='sync') or 'async' for it"
             )
-        if kwargs.get("charge_latency", False):
+        if first.charge_latency:
             raise ValueError(
                 "charge_latency: not supported by the batched env (it needs each "
                 "controller call's compute time); use the single env"
             )
-        if kwargs.get("render_mode") is not None:
+        if first.render_mode is not None:
             raise ValueError("render_mode: the batched env does not render; must be None")
         try:
             self.autoreset_mode = AutoresetMode(autoreset_mode)
@@ -139,8 +140,7 @@ class SlungLoadVectorEnv(VectorEnv):
                 f"max_episode_steps: must be None or an integer >= 1, got {max_episode_steps!r}"
             )
         self.num_envs = int(num_envs)
-        self.envs = [SlungLoadEnv(**kwargs) for _ in range(self.num_envs)]
-        first = self.envs[0]
+        self.envs = [first] + [SlungLoadEnv(**kwargs) for _ in range(self.num_envs - 1)]
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}
         self.max_episode_steps = max_episode_steps
         self.single_observation_space = first.observation_space

@@ -51,13 +51,20 @@ from slung_env._validation import require_fields
 from slung_env.units import FT
 
 AIR_DENSITY = 1.225  # [kg/m^3] ISA sea level
+# [m] the line lengths the model is meant for. The benchmark's line is 46 ft = 14.02 m and
+# helicopter sling lines run from a few metres (short slings) to 60-75 m (long lines); 100 m
+# caps that. Below 1 m the model leaves its regime: the bucket (0.25 m tall) is no longer
+# small against the line, and the lumped chain's short stiff segments make the explicit step
+# collapse as l0^(3/2): 851 steps per 10 ms for a 5-segment 1 m line, 26 746 at 0.1 m and
+# 8e11 at 1e-6 m, a World.step that never returns.
+CABLE_LENGTH_RANGE = (1.0, 100.0)
 
 
 @dataclass(frozen=True)
 class CableParams:
     """The line and its discretization."""
 
-    length: float = 46.0 * FT  # L [m] = 14.02; Sec. 4
+    length: float = 46.0 * FT  # L [m] = 14.02; Sec. 4; within CABLE_LENGTH_RANGE (why there)
     # n; E: the kicked hover's load 1.6 cm (explicit) or 1.9 cm (implicit, 5 ms) from a
     # 40-segment line's, at 400x or 940x real time (README study, `slung-eval bench world`)
     segments: int = 5
@@ -68,9 +75,19 @@ class CableParams:
     drag_coefficient: float = 1.2  # C_D cross-flow; F: long cylinder at Re ~ 1e3-1e5
 
     def __post_init__(self) -> None:
+        low, high = CABLE_LENGTH_RANGE
+        try:
+            inside = bool(low <= self.length <= high)
+        except TypeError:
+            inside = False
+        if not inside:
+            raise ValueError(
+                f"length: must lie in [{low}, {high}] m (the sling lines the model is for; the "
+                f"benchmark's is 14.02 m), got {self.length!r}"
+            )
         require_fields(
             self,
-            positive=("length", "linear_density", "axial_stiffness", "diameter"),
+            positive=("linear_density", "axial_stiffness", "diameter"),
             nonnegative=("damping_ratio", "drag_coefficient"),
         )
         if not (isinstance(self.segments, int | np.integer) and 1 <= self.segments <= 200):

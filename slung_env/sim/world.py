@@ -103,6 +103,12 @@ VehicleMode = Literal["free", "held"]
 LineIntegrator = Literal["explicit", "implicit"]
 LINE_INTEGRATORS = ("explicit", "implicit")
 PART_NAMES = ("the vehicle", "the cable", "the load")
+# physics steps per flight-control period, at most: a 0.5 us step. 20x the finest line in
+# use (the bench's 40-segment explicit reference takes 1032; the default implicit line 2, the
+# explicit one 18), and already about 2x slower than real time for a 5-segment line at
+# ~1 us per step. A count beyond it comes from parameters the model is not meant for (a
+# 1e-6 m line needed 8e11: World.step never returned) and is refused when the World is built.
+MAX_SUBSTEPS = 20_000
 
 
 class SimulationError(RuntimeError):
@@ -615,6 +621,55 @@ def _first_non_finite(xv, px, pv, xl):
     return 0
 
 
+def physics_substeps(p: WorldParams) -> int:
+    """The physics steps per flight-control period of a World of `p` (module docstring).
+
+    Raises ValueError naming the parameters that set the step, the count and the bound when
+    the count exceeds MAX_SUBSTEPS (instead of a World.step that does not return).
+    """
+    cable = p.cable
+    control_period = 1.0 / p.controller.rate
+    if p.line_integrator == "implicit":
+        # the static tension of the top segment (bucket, half a segment at the lid and the
+        # internal nodes) sets the transverse limit
+        end_mass = p.load.mass + 0.5 * cable.node_mass
+        top = (end_mass + cable.node_mass * (cable.segments - 1)) * p.gravity
+        limit = min(p.implicit_time_step, p.time_step_safety * cable.transverse_time_step(top))
+        substeps = float(np.ceil(control_period / limit * (1.0 - 1e-12)))
+    else:
+        limit = min(cable.stable_time_step(p.load.mass), 0.002)  # 2 ms also bounds the vehicle's
+        substeps = float(np.ceil(control_period / (p.time_step_safety * limit)))
+    if not substeps <= MAX_SUBSTEPS:  # also NaN
+        _refuse_substeps(p, substeps, control_period)
+    return max(1, int(substeps))
+
+
+def _refuse_substeps(p: WorldParams, substeps: float, control_period: float) -> None:
+    """The ValueError of `physics_substeps`: the count, the bound and what sets the step."""
+    c = p.cable
+    line = (
+        f"cable.length={c.length!r} m, cable.segments={c.segments!r}, "
+        f"cable.linear_density={c.linear_density!r} kg/m"
+    )
+    if p.line_integrator == "implicit":
+        cause = (
+            f"implicit_time_step={p.implicit_time_step!r} s and the line's transverse limit "
+            f"(time_step_safety={p.time_step_safety!r}, {line}, load.mass={p.load.mass!r} kg)"
+        )
+    else:
+        cause = (
+            f"the explicit line's stability limit (time_step_safety={p.time_step_safety!r}, "
+            f"{line}, cable.axial_stiffness={c.axial_stiffness!r} N, "
+            f"cable.damping_ratio={c.damping_ratio!r}, load.mass={p.load.mass!r} kg); "
+            "line_integrator='implicit' lifts it"
+        )
+    raise ValueError(
+        f"substeps: the {p.line_integrator} line needs {substeps:.0f} physics steps per "
+        f"flight-control period ({control_period} s), more than the bound {MAX_SUBSTEPS}; "
+        f"set by {cause}"
+    )
+
+
 class World:
     """The simulated world; see the module docstring.
 
@@ -641,16 +696,7 @@ class World:
         self.control_period = 1.0 / p.controller.rate
         self._implicit = p.line_integrator == "implicit"
         self._theta = float(p.implicit_theta)
-        if self._implicit:
-            # the static tension of the top segment sets the transverse limit
-            top = (self._pload[0] + cable.node_mass * (cable.segments - 1)) * p.gravity
-            limit = min(p.implicit_time_step, p.time_step_safety * cable.transverse_time_step(top))
-            self.substeps = max(1, int(np.ceil(self.control_period / limit * (1.0 - 1e-12))))
-        else:
-            limit = min(
-                cable.stable_time_step(p.load.mass), 0.002
-            )  # 2 ms also bounds the vehicle's step
-            self.substeps = max(1, int(np.ceil(self.control_period / (p.time_step_safety * limit))))
+        self.substeps = physics_substeps(p)
         self.physics_dt = self.control_period / self.substeps
         self._delay_ticks = round(p.command_delay / self.control_period)
         self._R = np.empty((3, 3))

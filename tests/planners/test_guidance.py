@@ -174,3 +174,114 @@ def test_registered_names_and_bad_arguments():
         VIDDPGuidance(weights=TrackingWeights((1.0,) * 3, (1.0,) * 6, (1.0,) * 3, (1.0,) * 6))
     with pytest.raises(RuntimeError, match="call reset"):
         VIDDPGuidance().act(hover_observation()[1], {})
+
+
+def planned_hover():
+    """A guidance with a good plan at t = 0, and that observation."""
+    task, obs = hover_observation(load_offset=(2.0, 0.0, 0.0))
+    guidance = VIDDPGuidance()
+    guidance.reset(task, obs, {})
+    guidance.act(obs, {})
+    assert guidance.diagnostics["plan_ok"]
+    return task, obs, guidance
+
+
+def observed_at(obs, t, **changes):
+    out = dict(obs)
+    out[TIME] = np.array([t])
+    out.update(changes)
+    return out
+
+
+@pytest.mark.parametrize(
+    ("load_position", "message"),
+    [
+        # 100 m from the vehicle: used to give plan_ok and a 9.6 m/s^2 dive
+        (lambda v, length: v + np.array([100.0, 0.0, 0.0]), "hook-to-load distance 100."),
+        # at the cable length but above the hook: an inverted pendulum
+        (lambda v, length: v - np.array([0.0, 0.0, length]), "not below the hook"),
+        # 30 % too long a line
+        (lambda v, length: v + np.array([0.0, 0.0, 1.3 * length]), "of the cable length"),
+    ],
+)
+def test_a_physically_inconsistent_estimate_keeps_the_last_good_plan(load_position, message):
+    task, obs, guidance = planned_hover()
+    good = guidance.plan
+    bad = observed_at(
+        obs, 0.1, **{LOAD_POSITION: load_position(obs[VEHICLE_POSITION], task.cable_length)}
+    )
+    action = guidance.act(bad, {})
+    assert not guidance.diagnostics["plan_ok"]
+    assert message in guidance.diagnostics["plan_message"]
+    assert guidance.plan is good  # not the new "last good plan"
+    np.testing.assert_allclose(action[:3], good.vehicle_command(0.1)[0])
+    np.testing.assert_allclose(action[6:], good.vehicle_command(0.1)[2])
+    assert np.linalg.norm(action[6:]) < 1.0  # no dive
+
+
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [
+        (VEHICLE_ATTITUDE, np.array([np.nan, 0.0, 0.0, 0.0])),
+        (VEHICLE_ATTITUDE, np.zeros(4)),
+        (VEHICLE_POSITION, np.array([0.0, np.inf, -30.0])),
+        (VEHICLE_VELOCITY, np.array([0.0, np.nan, 0.0])),
+        (LOAD_POSITION, np.array([np.nan, 0.0, -16.0])),
+    ],
+)
+def test_a_non_finite_input_keeps_the_last_good_plan_and_names_the_key(key, value):
+    _, obs, guidance = planned_hover()
+    good = guidance.plan
+    action = guidance.act(observed_at(obs, 0.1, **{key: value}), {})  # used to raise
+    assert not guidance.diagnostics["plan_ok"]
+    assert key in guidance.diagnostics["plan_message"]
+    assert guidance.plan is good
+    np.testing.assert_allclose(action[:3], good.vehicle_command(0.1)[0])
+
+
+def test_a_non_finite_time_keeps_the_last_plan_one_period_on():
+    task, obs, guidance = planned_hover()
+    good = guidance.plan
+    guidance.act(observed_at(obs, 0.1), {})
+    last = guidance.plan
+    assert last is not good
+    action = guidance.act(observed_at(obs, np.nan), {})  # used to raise
+    assert not guidance.diagnostics["plan_ok"]
+    assert "time" in guidance.diagnostics["plan_message"]
+    assert guidance.plan is last
+    # evaluated at the previous time plus one guidance period
+    np.testing.assert_allclose(action[:3], last.vehicle_command(0.2)[0])
+    # and with no plan yet: the reference there
+    fresh = VIDDPGuidance()
+    fresh.reset(task, obs, {})
+    action = fresh.act(observed_at(obs, np.inf), {})
+    assert not fresh.diagnostics["plan_ok"] and "no plan yet" in fresh.diagnostics["plan_message"]
+    np.testing.assert_allclose(action[:3], task.vehicle_reference(0.0).position)
+
+
+def test_the_projects_own_value_errors_inside_the_solve_surface(monkeypatch):
+    from planners import guidance as guidance_module
+    from planners.errors import IntegrationError
+
+    _, obs, guidance = planned_hover()
+
+    def bug(self, x0, us_init, xs_init=None):
+        raise ValueError("us_init: expected shape (N, 3), got (3,)")
+
+    monkeypatch.setattr(guidance_module.DDP, "solve", bug)
+    with pytest.raises(ValueError, match="us_init: expected shape"):  # used to be a failed plan
+        guidance.act(observed_at(obs, 0.1), {})
+
+    def diverged(self, x0, us_init, xs_init=None):  # the solver's documented failure
+        raise IntegrationError("the initial trajectory has a non-finite cost", knot=0)
+
+    monkeypatch.setattr(guidance_module.DDP, "solve", diverged)
+    good = guidance.plan
+    action = guidance.act(observed_at(obs, 0.2), {})
+    assert not guidance.diagnostics["plan_ok"]
+    assert (
+        guidance.diagnostics["plan_message"]
+        == "step 0: the initial trajectory has a non-finite cost"
+    )
+    assert guidance.plan is good
+    np.testing.assert_allclose(action[:3], good.vehicle_command(0.2)[0])

@@ -313,3 +313,151 @@ def test_every_observation_lies_in_its_space(
         assert np.isfinite(reward)
         if terminated or truncated:
             break
+
+
+@pytest.mark.parametrize("lengths", [(1e-6, 1e-6), (0.1, 14.0), (12.0, 150.0)])
+def test_randomized_cable_length_outside_the_physical_range_is_refused(lengths):
+    from slung_env.env import DomainRandomization
+
+    # 1e-6 m used to hang World.step (8e11 substeps); refused where the range is given
+    with pytest.raises(ValueError, match=r"^cable_length: .*within \[1.0, 100.0\] m"):
+        DomainRandomization(cable_length=lengths)
+    DomainRandomization(cable_length=(1.0, 100.0))  # the ends are allowed
+
+
+@pytest.mark.parametrize(
+    ("keyword", "value"),
+    [
+        ("navigation_errors", "off"),  # truthy: the errors used to stay on
+        ("navigation_errors", 0),
+        ("navigation_errors", None),
+        ("charge_latency", "no"),
+        ("charge_latency", 1),
+        ("turbulence", 3),
+        ("maneuver", 5),
+        ("maneuver", ("hover", 5)),
+        ("maneuver", {"hover": 1}),
+        ("observation_mode", ["true"]),
+        ("guidance_period", True),
+        ("guidance_period", np.nan),
+        ("guidance_period", "0.1"),
+        ("duration", True),
+        ("world", "default"),
+        ("sensing", {"camera": None}),
+    ],
+)
+def test_keyword_arguments_of_the_wrong_type_are_refused_naming_them(keyword, value):
+    with pytest.raises(ValueError, match=rf"^{keyword}: "):
+        SlungLoadEnv(**{keyword: value})
+
+
+def test_numpy_bools_are_bools():
+    env = SlungLoadEnv(navigation_errors=np.bool_(False), charge_latency=np.False_)
+    assert env.charge_latency is False
+    assert (
+        env.sensing_params.navigation
+        == SlungLoadEnv(navigation_errors=False).sensing_params.navigation
+    )
+    assert env.sensing_params.navigation != SlungLoadEnv().sensing_params.navigation
+
+
+def test_step_after_the_episode_ended_raises_until_reset():
+    hold = np.zeros(9)
+    # terminated by ground contact: vehicle, line and load moved 40 m down, under the ground
+    env = SlungLoadEnv("hover", observation_mode="true")
+    obs, _ = env.reset(seed=0)
+    hold[:3] = obs["vehicle_position"]
+    world = env._world
+    world._xv[2] += 40.0
+    world._px[:, 2] += 40.0
+    world._xl[2] += 40.0
+    *_, terminated, truncated, info = env.step(hold)
+    assert terminated and not truncated and info["failure"] == "ground contact"
+    with pytest.raises(
+        RuntimeError, match=r"step: the episode has ended \(terminated\).*reset\(\)"
+    ):
+        env.step(hold)
+    # terminated by a SimulationError: the clock used to run on with the truth frozen
+    env.reset(seed=0)
+    env._world._xl[3] = np.nan
+    *_, terminated, _, info = env.step(hold)
+    assert terminated and "non-finite" in info["failure"]
+    with pytest.raises(RuntimeError, match=r"reset\(\)"):
+        env.step(hold)
+    env.reset(seed=0)
+    assert not env.step(hold)[2]  # a reset starts afresh
+    # truncated at the end of the maneuver
+    env = SlungLoadEnv("hover", duration=0.3, observation_mode="true")
+    env.reset(seed=0)
+    ends = [env.step(hold)[3] for _ in range(3)]
+    assert ends == [False, False, True]
+    with pytest.raises(RuntimeError, match=r"step: the episode has ended \(truncated\).*reset\(\)"):
+        env.step(hold)
+
+
+def test_reset_refuses_unknown_options_naming_them():
+    env = SlungLoadEnv("hover", observation_mode="true")
+    env.reset(seed=0, options=None)
+    env.reset(seed=0, options={})
+    with pytest.raises(ValueError, match=r"^options: unknown key\(s\) \['load_mass'\]; allowed: "):
+        env.reset(seed=0, options={"load_mass": 5.0})
+    with pytest.raises(ValueError, match=r"^options: must be None or a dict"):
+        env.reset(seed=0, options=["load_mass"])
+
+
+def run_to_the_end(env):
+    """Hold the start position until the episode ends; (steps, final time, terminated)."""
+    obs, _ = env.reset(seed=0)
+    hold = np.concatenate([obs["vehicle_position"], np.zeros(6)])
+    steps = 0
+    while True:
+        obs, _, terminated, truncated, _ = env.step(hold)
+        steps += 1
+        if terminated or truncated:
+            return steps, float(obs["time"][0]), terminated
+
+
+@pytest.mark.parametrize(
+    ("changes", "end", "steps"),
+    [
+        ({"guidance_period": 0.05}, 90.0, 1800),  # used to stop at 45 s (900 steps)
+        ({"duration": 120.0}, 120.0, 1200),  # used to be cut at 900 steps
+        ({"duration": 30.05}, 30.1, 301),  # not a whole number of periods: the next one
+    ],
+)
+def test_registered_ids_truncate_at_the_maneuvers_end_whatever_the_period_and_duration(
+    changes, end, steps
+):
+    env = gym.make("SlungLoadHover-v0", observation_mode="true", **changes)
+    assert env.spec.max_episode_steps == steps
+    assert run_to_the_end(env) == (steps, pytest.approx(end), False)
+
+
+def test_the_native_batch_of_a_registered_id_truncates_at_the_maneuvers_end():
+    # 920 one-tick steps: a fixed 900 of the registration used to cut the episode at 9.0 s
+    envs = gym.make_vec(
+        "SlungLoadHover-v0",
+        2,
+        vectorization_mode="vector_entry_point",
+        observation_mode="true",
+        guidance_period=0.01,
+        duration=9.2,
+    )
+    obs, _ = envs.reset(seed=0)
+    hold = np.concatenate([obs["vehicle_position"], np.zeros((2, 6))], axis=1)
+    steps = 0
+    while True:
+        obs, _, terminated, truncated, _ = envs.step(hold)
+        steps += 1
+        assert not terminated.any()
+        if truncated.any() or steps > 1000:
+            break
+    assert steps == 920 and truncated.all()
+    np.testing.assert_allclose(obs["time"][:, 0], 9.2)
+
+
+def test_a_world_too_fine_to_step_is_refused_when_the_env_is_built():
+    from slung_env.sim.world import WorldParams
+
+    with pytest.raises(ValueError, match=r"^substeps: .*implicit_time_step=1e-08"):
+        SlungLoadEnv(world=WorldParams(implicit_time_step=1e-8))

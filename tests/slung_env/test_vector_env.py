@@ -6,6 +6,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from slung_env.env import DomainRandomization, SlungLoadEnv
 from slung_env.vector_env import SlungLoadVectorEnv
@@ -183,3 +185,21 @@ def test_seeded_batches_are_reproducible_and_seeds_are_s_plus_i():
     assert a.get_attr("task") == a.tasks and len(a.tasks) == 2
     with pytest.raises(ValueError, match="private"):
         a.get_attr("_world")
+
+
+@settings(max_examples=8, deadline=None, derandomize=True)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    wind_speed=st.floats(0.0, 8.0),
+    wind_direction=st.floats(-np.pi, np.pi),
+    turbulence=st.sampled_from(["none", "light", "severe"]),
+    mode=st.sampled_from(["true", "synthetic"]),
+    maneuver=st.sampled_from(["hover", "waypoint", "circle", "waypoint_smooth"]),
+)
+def test_batch_equals_single_envs_over_arbitrary_conditions(
+    seed, wind_speed, wind_direction, turbulence, mode, maneuver
+):
+    _run_side_by_side(
+        2, 15, seed=seed, maneuver=maneuver, observation_mode=mode, wind_speed=wind_speed,
+        wind_direction=wind_direction, turbulence=turbulence, duration=1.0,
+    )  # fmt: skip

@@ -354,3 +354,39 @@ def test_tick_samples_give_the_hook_acceleration_at_the_control_rate():
     change = np.sum(ticks.hook_acceleration(), axis=0) * world.control_period
     np.testing.assert_allclose(change, truth.hook_velocity - start.hook_velocity, atol=1e-12)
     assert np.max(np.abs(ticks.hook_acceleration()[:, 0])) > 0.5  # it is accelerating north
+
+
+@pytest.mark.parametrize("length", [1e-6, 0.1, 0.99, 100.5, np.inf])
+def test_cable_length_outside_its_physical_range_is_refused(length):
+    # 1e-6 m used to hang World.step in compiled code (8e11 substeps per period)
+    with pytest.raises(ValueError, match=r"^length: must lie in \[1.0, 100.0\] m"):
+        CableParams(length=length)
+    assert CableParams(length=1.0).length == 1.0 and CableParams(length=100.0).length == 100.0
+
+
+@pytest.mark.parametrize(
+    ("changes", "named"),
+    [
+        # explicit: the 200-segment line's stability limit, 25763 steps per period
+        ({"line_integrator": "explicit", "cable": CableParams(segments=200)}, "cable.segments"),
+        ({"line_integrator": "explicit", "time_step_safety": 1e-4}, "time_step_safety"),
+        # implicit: the step asked for, or the transverse limit of a tiny safety factor
+        ({"implicit_time_step": 1e-8}, "implicit_time_step"),
+        ({"time_step_safety": 1e-6}, "time_step_safety"),
+    ],
+)
+def test_substeps_per_flight_control_period_are_bounded(changes, named):
+    with pytest.raises(ValueError, match=r"substeps: .* more than the bound 20000") as info:
+        World(WorldParams(**changes))
+    message = str(info.value)
+    assert named in message and "cable.length" in message
+    # the count is in the message and is the one that would have been taken
+    count = int(message.split(" physics steps")[0].rsplit(" ", 1)[1])
+    assert count > 20000
+
+
+def test_the_finest_lines_in_use_stay_within_the_substep_bound():
+    # the bench's reference, a 40-segment explicit line, and 200 implicit segments
+    assert World(WorldParams(line_integrator="explicit", cable=CableParams(segments=40))).substeps
+    assert World(WorldParams(cable=CableParams(segments=200, length=1.0))).substeps < 20000
+    assert World(WorldParams(line_integrator="explicit", cable=CableParams(length=1.0))).substeps
