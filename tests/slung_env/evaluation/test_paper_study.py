@@ -12,9 +12,9 @@ from slung_env.evaluation.cli import main
 def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert main(["--no-progress"]) == 0  # `slung-eval`: the paper study into results/
-    assert "46 episodes, 0 were done, ran 46, 0 failed" in capsys.readouterr().out
+    assert "55 episodes, 0 were done, ran 55, 0 failed" in capsys.readouterr().out
     rows = [json.loads(line) for line in open("results/episodes.jsonl")]
-    assert len(rows) == 46 and all(r["completed"] for r in rows)
+    assert len(rows) == 55 and all(r["completed"] for r in rows)
 
     def metric(name, **where):
         values = [r[name] for r in rows if all(r[k] == v for k, v in where.items())]
@@ -44,4 +44,4 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
     assert "VI vs Euler: the dt study" in report and "learning_curve_ppo.png" in report
     # run again: the study is done, nothing reruns
     assert main(["--no-progress", "--no-report"]) == 0
-    assert "resumed; 46 episodes, 46 were done, ran 0" in capsys.readouterr().out
+    assert "resumed; 55 episodes, 55 were done, ran 0" in capsys.readouterr().out
