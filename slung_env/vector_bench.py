@@ -1,9 +1,9 @@
 """Batched-env benchmark: `SlungLoadVectorEnv` against the single env, side by side.
 
 Per observation mode ("true", "synthetic"): the single `SlungLoadEnv`'s steps/s, and the
-batch's env-steps/s at N = 1, 16, 64, 256 on one core (numba's threads set to 1) and at the
-largest N on every core; each as a ratio to the single env measured in the same run (medians
-over repeats, cases interleaved). Commands are scattered about each vehicle's position so the
+batch's env-steps/s at N = 1, 16, 64, 256 on one core (`num_threads=1`) and at the largest N
+on every core; each as a ratio to the single env measured in the same run (medians over
+repeats, cases interleaved). Commands are scattered about each vehicle's position so the
 vehicles stay in the air, the maneuver mix of `slung-train` (hover, way-point, circle).
 Also: the memory per env in the batch (resident-set growth from N = 16 to N = 256 over the
 240 envs), and numba's first-call compile time of the batched step (in a fresh process with an
@@ -77,23 +77,18 @@ def speed_rows(
             cases.append((mode, f"batch N={n}", 1, None, n))
         cases.append((mode, f"batch N={sizes[-1]}", cores, None, sizes[-1]))
     envs = {}
-    for case in cases:
-        mode = case[0]
-        if case[3] is None:
-            key = (mode, case[4])
-            if key not in envs:
-                envs[key] = SlungLoadVectorEnv(case[4], maneuver=MANEUVERS, observation_mode=mode)
+    for mode, _, threads, single, *size in cases:
+        if single is None and (mode, size[0], threads) not in envs:
+            envs[(mode, size[0], threads)] = SlungLoadVectorEnv(
+                size[0], maneuver=MANEUVERS, observation_mode=mode, num_threads=threads
+            )
     walls: dict[int, list[float]] = {k: [] for k in range(len(cases))}
 
     def run(k: int, n_steps: int) -> float:
         mode, _, threads, single, *size = cases[k]
-        numba.set_num_threads(threads)
-        try:
-            if single is not None:
-                return single_steps(single, SINGLE_FACTOR * n_steps, rng) / SINGLE_FACTOR
-            return batch_steps(envs[(mode, size[0])], n_steps, rng) / size[0]
-        finally:
-            numba.set_num_threads(cores)
+        if single is not None:
+            return single_steps(single, SINGLE_FACTOR * n_steps, rng) / SINGLE_FACTOR
+        return batch_steps(envs[(mode, size[0], threads)], n_steps, rng) / size[0]
 
     for k in range(len(cases)):  # compile, warm up
         run(k, 2)

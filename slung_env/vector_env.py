@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, ClassVar
 
+import numba
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -88,6 +89,10 @@ class SlungLoadVectorEnv(VectorEnv):
         NEXT_STEP (gymnasium's default) or SAME_STEP.
     max_episode_steps : int or None
         gymnasium's TimeLimit per env (`gym.make_vec` passes the id's).
+    num_threads : int or None
+        Threads of the compiled step (numba's); None: numba's default, every core. 1 when the
+        process's other work keeps the cores busy (numba's threads then wait on each other:
+        measured 8 ms stalls per step on 2 busy cores).
     **kwargs
         `SlungLoadEnv`'s keyword arguments; `observation_mode` must be "synthetic" or "true".
     """
@@ -103,6 +108,7 @@ class SlungLoadVectorEnv(VectorEnv):
         *,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         max_episode_steps: int | None = None,
+        num_threads: int | None = None,
         **kwargs: Any,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or num_envs < 1:
@@ -139,6 +145,14 @@ class SlungLoadVectorEnv(VectorEnv):
             raise ValueError(
                 f"max_episode_steps: must be None or an integer >= 1, got {max_episode_steps!r}"
             )
+        limit = numba.config.NUMBA_NUM_THREADS
+        if num_threads is not None and not (
+            isinstance(num_threads, int | np.integer) and 1 <= num_threads <= limit
+        ):
+            raise ValueError(
+                f"num_threads: must be None or an integer in [1, {limit}], got {num_threads!r}"
+            )
+        self.num_threads = limit if num_threads is None else int(num_threads)
         self.num_envs = int(num_envs)
         self.envs = [first] + [SlungLoadEnv(**kwargs) for _ in range(self.num_envs - 1)]
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode}

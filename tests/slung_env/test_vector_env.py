@@ -203,3 +203,18 @@ def test_batch_equals_single_envs_over_arbitrary_conditions(
         2, 15, seed=seed, maneuver=maneuver, observation_mode=mode, wind_speed=wind_speed,
         wind_direction=wind_direction, turbulence=turbulence, duration=1.0,
     )  # fmt: skip
+
+
+def test_thread_count_is_checked_and_does_not_change_the_numbers():
+    kw = dict(maneuver="circle", observation_mode="synthetic", turbulence="light")
+    one, every = SlungLoadVectorEnv(3, num_threads=1, **kw), SlungLoadVectorEnv(3, **kw)
+    a, b = one.reset(seed=2)[0], every.reset(seed=2)[0]
+    for _ in range(10):
+        actions = _policy(a, np.random.default_rng(0))
+        a, ra, *_ = one.step(actions)
+        b, rb, *_ = every.step(actions)
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key])  # envs are independent: bit for bit
+    np.testing.assert_array_equal(ra, rb)
+    with pytest.raises(ValueError, match="num_threads: must be None or an integer in"):
+        SlungLoadVectorEnv(2, num_threads=0, **kw)
