@@ -31,8 +31,10 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
                   maneuver="hover") < 0.1  # fmt: skip
     for maneuver in ("hover", "waypoint", "circle"):
         costs = {c: metric("cost", controller=c, maneuver=maneuver, **camera)
-                 for c in ("vi-ddp", "euler-ddp", "ppo", "reference")}  # fmt: skip
+                 for c in ("vi-ddp", "euler-ddp", "ppo", "damping", "reference")}  # fmt: skip
         assert costs["vi-ddp"] < costs["ppo"] < costs["reference"], (maneuver, costs)
+        # the classical law beats the shipped PPO (measured: 0.38-0.46 of its cost, 3 seeds)
+        assert costs["damping"] < costs["ppo"], (maneuver, costs)
         assert costs["vi-ddp"] < costs["euler-ddp"], (maneuver, costs)
     # the dt study: Euler-DDP's tracking degrades with the knot spacing, VI-DDP's hardly
     dt = {c: [metric("rmse_xy_ft", controller=c, planner_dt=d) for d in (0.05, 0.1, 0.2, 0.3)]
