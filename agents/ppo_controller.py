@@ -7,6 +7,10 @@ VecNormalize statistics; its action, a normalized offset of the vehicle referenc
 
 By default it loads the policy shipped in `agents/policies/ppo/` (model.zip,
 vecnormalize.pkl, config.json); `PPOController(policy_dir)` loads another run directory.
+
+Security: a policy directory is trusted code. vecnormalize.pkl is a pickle and
+stable-baselines3's model.zip holds pickled objects; loading either can run arbitrary code.
+Load only policies you trained or whose source you trust.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from slung_env.wrappers import (
 )
 
 SHIPPED_POLICY = Path(__file__).parent / "policies" / "ppo"
+TRUSTED = "(a policy directory is trusted code: its files are unpickled; load only your own)"
 
 
 def learner_spaces() -> tuple[spaces.Dict, spaces.Box]:
@@ -41,6 +46,9 @@ def learner_spaces() -> tuple[spaces.Dict, spaces.Box]:
 
 class PPOController(ControllerBase):
     """Acts with a trained stable-baselines3 policy; see the module docstring.
+
+    A policy directory is trusted code: its vecnormalize.pkl and model.zip are loaded with
+    pickle, which can run arbitrary code; load only policies you trust.
 
     Parameters
     ----------
@@ -61,14 +69,16 @@ class PPOController(ControllerBase):
         if not model_path.is_file():
             raise FileNotFoundError(
                 f"policy: {model_path} does not exist (train one with "
-                "slung-train or pass a run directory)"
+                f"slung-train or pass a run directory) {TRUSTED}"
             )
         try:
             with zipfile.ZipFile(model_path) as archive:
                 algorithm = SAC if b"SAC" in archive.read("data")[:4000] else PPO
             self.model = algorithm.load(str(model_path), device="cpu")
         except Exception as err:
-            raise ValueError(f"policy: {model_path} is not a readable policy ({err})") from err
+            raise ValueError(
+                f"policy: {model_path} is not a readable policy ({err}) {TRUSTED}"
+            ) from err
         self._dict_space, action_space = learner_spaces()
         expected = spaces.flatdim(self._dict_space)
         got = self.model.observation_space.shape
@@ -89,7 +99,7 @@ class PPOController(ControllerBase):
                 with open(stats, "rb") as f:
                     self.normalizer = pickle.load(f)
             except Exception as err:
-                raise ValueError(f"policy: {stats} is not readable ({err})") from err
+                raise ValueError(f"policy: {stats} is not readable ({err}) {TRUSTED}") from err
         self.deterministic = bool(deterministic)
 
     def describe(self) -> dict[str, Any]:

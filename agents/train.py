@@ -15,9 +15,16 @@ autoreset mode under `learner_vector_env`, handed to stable-baselines3 through
 
 Every `checkpoint_every` steps the model and the normalization statistics are saved; a run
 restarted with the same `--out` resumes from the last checkpoint and keeps its step count
-(only `--timesteps` and `--vector-backend` may change). Evaluation on held-out seeds
-(10_000 + i, single envs) every `eval_every` steps gives the learning curve. The run directory
-holds config.json, model.zip, vecnormalize.pkl, evaluations.json and learning_curve.png.
+(only `--timesteps` and `--vector-backend` may change: another setting is refused, naming the
+keys with both values, and so is a checkpoint whose config.json is gone). A run stopped before
+its first checkpoint starts again from step 0, and says so. Evaluation on held-out seeds
+(10_000 + i, single envs) every `eval_every` steps gives the learning curve; on resume the
+evaluations after the checkpoint are dropped and redone, so each step appears once. The run
+directory holds config.json, model.zip, vecnormalize.pkl, evaluations.json and
+learning_curve.png, each written atomically (temporary file, fsync, rename).
+
+Resuming loads checkpoint/model.zip and vecnormalize.pkl, which are pickles: loading them can
+run arbitrary code, so resume only run directories you trust.
 
     slung-train --out runs/ppo --timesteps 400000 --num-envs 8
 """
@@ -37,6 +44,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 from tqdm import tqdm
 
 from slung_env.env import DomainRandomization, SlungLoadEnv
+from slung_env.evaluation.store import atomic_write_text
 from slung_env.maneuvers import MANEUVER_NAMES
 from slung_env.vector_env import SlungLoadVectorEnv
 from slung_env.wrappers import learner_env, learner_vector_env
@@ -200,13 +208,31 @@ def train(config: TrainConfig, run: Path, progress: bool = True) -> Path:
     checkpoint = run / "checkpoint"
     log_path = run / "evaluations.json"
     saved = run / "config.json"
+    resuming = (checkpoint / "model.zip").exists()
+    saved_before = saved.exists()
+    now = _config_json(config)
     if saved.exists():
-        stored = json.loads(saved.read_text()).items()
-        before = {k: v for k, v in stored if k not in RESUMABLE_CHANGES}
-        now = {k: v for k, v in _config_json(config).items() if k not in RESUMABLE_CHANGES}
-        if before != now:  # only the budget (and the backend) may change when resuming
-            raise ValueError(f"config: {saved} holds a different configuration; use another --out")
-    saved.write_text(json.dumps(_config_json(config), indent=1))
+        stored = _read_json(saved)
+        changed = [
+            k
+            for k in sorted(set(stored) | set(now))
+            if k not in RESUMABLE_CHANGES and stored.get(k) != now.get(k)
+        ]
+        if changed:  # only the budget (and the backend) may change when resuming
+            diff = "; ".join(
+                f"{k}: {stored.get(k)!r} in the run, {now.get(k)!r} now" for k in changed
+            )
+            raise ValueError(
+                f"config: {saved} holds a different configuration ({diff}); only "
+                f"{', '.join(RESUMABLE_CHANGES)} may change when resuming: rerun with the run's "
+                "settings or use another --out"
+            )
+    elif resuming:
+        raise ValueError(
+            f"config: {checkpoint / 'model.zip'} exists but {saved} does not: the settings it "
+            "was trained with are unknown; restore config.json or use another --out"
+        )
+    atomic_write_text(saved, json.dumps(now, indent=1))
     env = _vec_env(config)
     if (checkpoint / "model.zip").exists():  # resume where the last checkpoint stopped
         from stable_baselines3 import PPO, SAC
@@ -218,8 +244,22 @@ def train(config: TrainConfig, run: Path, progress: bool = True) -> Path:
         if config.normalize:
             env = VecNormalize(env, norm_obs=True, norm_reward=True, gamma=config.gamma)
         model = _algorithm(config, env, run)
-    evaluations = json.loads(log_path.read_text()) if log_path.exists() else []
     done = model.num_timesteps
+    every = config.checkpoint_every
+    if resuming:
+        print(f"{run}: resuming from the checkpoint at step {done:,}")
+    elif saved_before:
+        print(
+            f"{run}: no checkpoint yet: starting from step 0 (the last run stopped before its "
+            f"first checkpoint at step {every:,}; --checkpoint-every sets how often)"
+        )
+    else:
+        print(f"{run}: checkpoints every {every:,} steps; a run stopped before step {every:,} "
+              "restarts from 0")  # fmt: skip
+    # evaluations after the checkpoint belong to steps that are run again: drop them (the new
+    # ones replace them), so that each step is evaluated once
+    evaluations = [e for e in _read_json(log_path) if e["timesteps"] <= done] if (
+        log_path.exists()) else []  # fmt: skip
     bar = tqdm(total=config.timesteps, initial=done, desc="training", disable=not progress)
 
     class Bookkeeping(BaseCallback):
@@ -239,6 +279,7 @@ def train(config: TrainConfig, run: Path, progress: bool = True) -> Path:
                 self.last_eval = steps
                 normalizer = self.model.get_vec_normalize_env()
                 score = evaluate(self.model, normalizer, config, config.eval_episodes)
+                evaluations[:] = [e for e in evaluations if e["timesteps"] != steps]
                 evaluations.append(
                     {
                         "timesteps": steps,
@@ -246,7 +287,7 @@ def train(config: TrainConfig, run: Path, progress: bool = True) -> Path:
                         "wall_seconds": time.perf_counter() - self.t0,
                     }
                 )
-                log_path.write_text(json.dumps(evaluations, indent=1))
+                atomic_write_text(log_path, json.dumps(evaluations, indent=1))
             return True
 
     remaining = config.timesteps - done
@@ -271,6 +312,15 @@ def _save(model, folder: Path) -> None:
         (folder / "vecnormalize.tmp.pkl").replace(folder / "vecnormalize.pkl")
 
 
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_bytes())
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise ValueError(
+            f"{path.name}: {path} is not valid JSON ({err}); restore it or use another --out"
+        ) from None
+
+
 def _config_json(config: TrainConfig) -> dict:
     return json.loads(json.dumps(asdict(config)))
 
@@ -291,9 +341,16 @@ def plot_learning_curve(evaluations: list[dict], path: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="slung-train", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="slung-train",
+        description=__doc__.splitlines()[0],
+        epilog="Resuming loads the run's checkpoint (model.zip, vecnormalize.pkl), which are "
+        "pickles and can run arbitrary code: resume only run directories you trust.",
+    )
     defaults = TrainConfig()
-    parser.add_argument("--out", type=Path, required=True, help="run directory (resumable)")
+    parser.add_argument(
+        "--out", type=Path, required=True, help="run directory (resumable; trusted: see below)"
+    )
     parser.add_argument("--algorithm", choices=("ppo", "sac"), default=defaults.algorithm)
     parser.add_argument("--maneuvers", nargs="+", default=list(defaults.maneuvers))
     parser.add_argument(

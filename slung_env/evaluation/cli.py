@@ -26,6 +26,9 @@ def _run_parser(sub) -> argparse.ArgumentParser:
         description="Run a study: controllers x maneuvers x seeds x conditions. Give a study "
         f"(a built-in name: {', '.join(BUILTIN_STUDIES)}, or a .toml/.yaml file) or the matrix "
         "as flags; with neither, the built-in 'paper' study.",
+        epilog="Controller options can load files: ppo's policy_dir is unpickled (model.zip, "
+        "vecnormalize.pkl), which can run arbitrary code, so a policy directory is trusted "
+        "code: use only ones you trust.",
     )
     p.add_argument("--study", help="built-in study name or study file")
     p.add_argument("--name", default="cli", help="study name when the matrix comes from flags")
@@ -53,10 +56,16 @@ def _common_run_flags(p: argparse.ArgumentParser) -> None:
     existing.add_argument(
         "--resume",
         action="store_true",
-        help="take up another study's directory, keeping "
-        "its finished episodes that belong to this study (the same study resumes by itself)",
+        help="take up another study's directory, or results of another code version (git "
+        "commit, package version), keeping its finished episodes that belong to this study "
+        "(the same study of the same code resumes by itself)",
     )
     existing.add_argument("--overwrite", action="store_true", help="delete the old results")
+    p.add_argument(
+        "--keep-failed",
+        action="store_true",
+        help="count failed episodes as done (by default they run again on resume)",
+    )
     p.add_argument("--no-report", action="store_true", help="do not write the report after")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -114,6 +123,7 @@ def _run(args: argparse.Namespace) -> int:
         existing=existing,
         ray_address=args.ray_address,
         progress=not args.no_progress,
+        keep_failed=args.keep_failed,
     )
     print(
         f"{summary.directory}: study {study.name!r} {summary.outcome}; {summary.planned} "
@@ -121,7 +131,16 @@ def _run(args: argparse.Namespace) -> int:
         f"{summary.failed} failed"
     )
     if not args.no_report:
-        return _report(args.out, html=True)
+        _report(args.out, html=True)
+    n = summary.failed_total
+    if n:
+        kept = f" ({summary.kept_failed} kept from before)" if summary.kept_failed else ""
+        print(
+            f"{n} episode{'s' if n > 1 else ''} failed{kept}: see the failure column of "
+            f"{summary.directory / 'episodes.jsonl'} (or the report); the same command runs "
+            "them again (--keep-failed keeps them); exit status 1"
+        )
+        return 1
     return 0
 
 
@@ -162,6 +181,8 @@ def main(argv: list[str] | None = None) -> int:
         return _bench(args)
     except ValueError as err:
         parser.exit(2, f"slung-eval: error: {err}\n")
+    except OSError as err:  # the disk, not the input: e.g. full, or a directory gone
+        parser.exit(1, f"slung-eval: error: {err}\n")
     except KeyboardInterrupt:
         parser.exit(130, "slung-eval: interrupted; the finished episodes are saved, rerun the "
                     "same command to resume\n")  # fmt: skip

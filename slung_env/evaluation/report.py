@@ -12,6 +12,7 @@ import html
 import io
 import json
 import math
+import sys
 from collections import defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -21,10 +22,10 @@ from typing import Any
 import numpy as np
 
 from slung_env.evaluation import figures
-from slung_env.evaluation.store import REPORT, RunDirectory, atomic_write_text
+from slung_env.evaluation.store import REPORT, RunDirectory, atomic_write_text, read_json
 from slung_env.evaluation.study import CONDITIONS, DEFAULT_DT, parse_study
 from slung_env.evaluation.study import Block as StudyBlock
-from slung_env.evaluation.trace import read_trace
+from slung_env.evaluation.trace import read_trace, trace_problem
 
 PAPER_CYCLE = (1e3 * figures.PAPER_CYCLE_MEAN, 1e3 * figures.PAPER_CYCLE_STD)  # [ms] Fig. 23
 MAX_EPISODE_FIGURES = 24  # paper-layout figures per report; the rest are in the traces
@@ -515,6 +516,10 @@ def write_report(directory: str | Path, html: bool = True) -> Path:
     fig_dir.mkdir(parents=True, exist_ok=True)
     versions = _last_versions(run)
     failed = [r for r in rows if r.get("failure")]
+    unreadable = _unreadable_traces(run, rows)
+    for problem in unreadable.values():
+        print(f"slung-eval report: skipped {problem}", file=sys.stderr)
+    with_trace = [r for r in rows if r["key"] not in unreadable]
     doc: list[Part] = [
         ("h1", f"Slung-load benchmark: study '{study.name}'"),
         (
@@ -594,9 +599,23 @@ def write_report(directory: str | Path, html: bool = True) -> Path:
             doc.append(("h3", "VI vs Euler: the dt study"))
             doc.extend(dt_study(block_rows, fig_dir))
         doc.append(("h3", "Figures"))
-        doc.extend(block_figures(run, block_rows, block.name, varying, fig_dir, budget))
+        figure_rows = [r for r in block_rows if r["key"] not in unreadable]
+        doc.extend(block_figures(run, figure_rows, block.name, varying, fig_dir, budget))
     doc.append(("h2", "Compute time per controller call"))
-    doc.extend(compute_histogram(run, rows, fig_dir))
+    doc.extend(compute_histogram(run, with_trace, fig_dir))
+    if unreadable:
+        doc.append(("h2", "Unreadable traces"))
+        doc.append(
+            (
+                "p",
+                f"{len(unreadable)} trace(s) could not be read and are left out of the figures "
+                "(their rows, and so the tables, are kept); `slung-eval run` on this "
+                "directory runs these episodes again:",
+            )
+        )
+        doc.append(
+            ("table", Table(["trace", "problem"], [[f"{k}.npz", p] for k, p in unreadable.items()]))
+        )
     curves = learning_curves(run, fig_dir)
     if curves:
         doc.append(("h2", "Learning curves"))
@@ -616,6 +635,19 @@ def write_report(directory: str | Path, html: bool = True) -> Path:
     return path
 
 
+def _unreadable_traces(run: RunDirectory, rows: Sequence[Mapping]) -> dict[str, str]:
+    """key -> what is wrong, for the rows whose trace should be there and cannot be read."""
+    out = {}
+    for r in rows:
+        path = run.trace_path(r["key"])
+        if not r.get("trace", path.is_file()):
+            continue  # an episode that never started has no trace
+        problem = trace_problem(path)
+        if problem:
+            out[r["key"]] = problem
+    return out
+
+
 def episodes_csv(rows: Sequence[Mapping]) -> str:
     """The rows as CSV, columns in order of first appearance (tracebacks left out)."""
     columns = list(dict.fromkeys(k for r in rows for k in r if k != "error"))
@@ -629,12 +661,17 @@ def episodes_csv(rows: Sequence[Mapping]) -> str:
 
 
 def _last_versions(run: RunDirectory) -> str:
-    sessions = json.loads((run.path / "versions.json").read_text())
+    """The code versions the results hold (with their episodes), and the last session's
+    interpreter and machine."""
+    sessions = read_json(run.path / "versions.json")
+    sessions = sessions if isinstance(sessions, list) and sessions else [{}]
     v = sessions[-1]
-    pkg = v["packages"].get("slung-load-benchmark")
-    commit = (v.get("git_commit") or "")[:10]
+    held = run.code_versions()
+    listed = "; ".join(
+        f"{label}: {n} episode{'s' if n != 1 else ''}" for label, n in sorted(held.items())
+    )
+    mixed = " MIXED: these results come from more than one code version. " if len(held) > 1 else ""
     return (
-        f"slung-load-benchmark {pkg}"
-        + (f" (git {commit})" if commit else "")
-        + f", Python {v['python']}, {v['cpus']} CPUs, {len(sessions)} session(s)."
+        f"Code: {listed or 'no episodes yet'}.{mixed} Last session: Python {v.get('python')}, "
+        f"{v.get('cpus')} CPUs; {len(sessions)} sessions (versions.json)."
     )

@@ -7,20 +7,29 @@ shared disk and the results are the same on every backend for the same seeds (wa
 figures aside, `metrics.TIMING_METRICS`; and with latency "measured", whose trajectories
 depend on the measured compute time).
 
-Memory stays flat in the study's size: at most `2 x workers` episodes are in flight, and
-nothing keeps a finished one.
+Memory stays flat in the study's size: at most one episode per worker is in flight (two per
+worker on Ray), and nothing keeps a finished one.
+
+The process backend runs its own spawned workers (one BLAS/OpenMP thread each, set in their
+environment before they start, so before numpy loads). A worker that dies mid-episode (killed,
+out of memory) fails that episode, with the signal in its row, and is replaced; the study goes
+on. Each worker polls its parent pid and exits when the main process is gone, so a killed run
+leaves no workers (nor, once they are gone, multiprocessing's resource tracker).
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
+import contextlib
 import multiprocessing
 import os
+import signal
 import socket
+import threading
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
+from multiprocessing import connection as mp_connection
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +38,7 @@ from tqdm import tqdm
 
 from slung_env.controllers import make_controller
 from slung_env.env import SlungLoadEnv
+from slung_env.evaluation import store
 from slung_env.evaluation.metrics import episode_metrics
 from slung_env.evaluation.store import ExistingPolicy, RunDirectory
 from slung_env.evaluation.study import DEFAULT_DT, EpisodeSpec, Study
@@ -83,7 +93,7 @@ def run_episode(spec_dict: dict[str, Any]) -> Result:
     traceback in `error`), so one broken episode never stops a study.
     """
     spec = EpisodeSpec.from_dict(spec_dict)
-    row: dict[str, Any] = {"key": spec.key, **spec.to_dict()}
+    row: dict[str, Any] = {"key": spec.key, **spec.to_dict(), "code_version": store.code_version()}
     failure, error = "", ""
     t_start = time.perf_counter()
     try:
@@ -92,6 +102,7 @@ def run_episode(spec_dict: dict[str, Any]) -> Result:
         controller = make_controller(spec.controller, **_controller_options(spec))
     except Exception as err:  # an episode that cannot start is a failed episode
         row.update(failure=f"setup: {type(err).__name__}: {err}", error=traceback.format_exc())
+        row["trace"] = False
         return row, {}, None
     task = env.task
     steps = int(np.ceil(task.episode_length / env.dt - 1e-9))
@@ -125,7 +136,7 @@ def run_episode(spec_dict: dict[str, Any]) -> Result:
     metrics["real_time_factor"] = metrics["duration_s"] / wall if wall > 0 else float("nan")
     mean_ms = metrics["compute_mean_ms"]
     metrics["controller_real_time_factor"] = 1e3 * env.dt / mean_ms if mean_ms > 0 else np.nan
-    row.update(metrics, failure=failure, error=error, setup_s=t0 - t_start)
+    row.update(metrics, failure=failure, error=error, setup_s=t0 - t_start, trace=True)
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     describe = getattr(controller, "describe", None)
     return row, columns, describe() if callable(describe) else None
@@ -134,10 +145,89 @@ def run_episode(spec_dict: dict[str, Any]) -> Result:
 # ------------------------------------------------------------------------ backends
 
 
-def _worker_init() -> None:
-    # one core per worker: several torch or BLAS thread pools would fight over the cores
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
-        os.environ[var] = "1"
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+WATCHDOG_PERIOD = 0.25  # [s] how often a worker checks that the main process still lives
+
+
+@contextlib.contextmanager
+def _one_thread_each() -> Iterator[None]:
+    """Set the BLAS/OpenMP thread variables to 1 while workers are spawned: a spawned process
+    inherits the environment at exec, before it imports numpy (setting them in the worker is
+    too late: unpickling its target imports numpy first)."""
+    saved = {v: os.environ.get(v) for v in THREAD_VARIABLES}
+    os.environ.update(dict.fromkeys(THREAD_VARIABLES, "1"))
+    try:
+        yield
+    finally:
+        for var, value in saved.items():
+            if value is None:
+                os.environ.pop(var, None)
+            else:
+                os.environ[var] = value
+
+
+def _watch_parent(parent: int) -> None:
+    """Exit this worker when the main process is gone (its parent pid changes)."""
+    while os.getppid() == parent:
+        time.sleep(WATCHDOG_PERIOD)
+    os._exit(1)
+
+
+def _worker_main(conn, parent: int) -> None:
+    """A spawned worker: run the episodes that come through `conn` and send back their
+    results, until None, the pipe closes or the main process dies."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the main process's to handle
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+    while True:
+        try:
+            spec = conn.recv()
+        except (EOFError, OSError):
+            return
+        if spec is None:
+            return
+        conn.send(run_episode(spec))
+
+
+class _Worker:
+    """One spawned worker process and the episode it is flying (None: idle)."""
+
+    def __init__(self, context) -> None:
+        self.conn, child = context.Pipe()
+        self.process = context.Process(target=_worker_main, args=(child, os.getpid()), daemon=True)
+        with _one_thread_each():
+            self.process.start()
+        child.close()
+        self.spec: dict[str, Any] | None = None
+
+    def result(self) -> Result | None:
+        """The finished episode's result, or None if the worker died."""
+        try:
+            return self.conn.recv()
+        except (EOFError, OSError):
+            return None
+
+    def death(self) -> str:
+        self.process.join(timeout=5)
+        code = self.process.exitcode
+        if code is not None and code < 0:
+            name = signal.Signals(-code).name
+            why = " (out of memory? the kernel's OOM killer sends SIGKILL)" if code == -9 else ""
+            return f"worker died: killed by {name}{why}"
+        return f"worker died: exit code {code}"
+
+    def stop(self) -> None:
+        self.conn.close()
+        if self.process.is_alive():
+            self.process.kill()
+        self.process.join(timeout=5)
+
+
+def _dead_worker_row(spec_dict: dict[str, Any], failure: str, pid: int | None) -> Result:
+    spec = EpisodeSpec.from_dict(spec_dict)
+    row = {"key": spec.key, **spec.to_dict(), "code_version": store.code_version(),
+           "failure": failure, "error": "", "trace": False,
+           "worker": f"{socket.gethostname()}:{pid}"}  # fmt: skip
+    return row, {}, None
 
 
 def _bounded(
@@ -161,18 +251,37 @@ def _serial(items: Iterable[dict[str, Any]], workers: int, address: str | None):
 
 
 def _process(items: Iterable[dict[str, Any]], workers: int, address: str | None):
+    """Spawned worker processes, one episode each at a time. A worker that dies (killed, out
+    of memory) fails its episode and is replaced; workers exit when this process dies."""
     context = multiprocessing.get_context("spawn")  # no forked torch or numba threads
+    items = iter(items)
+    pool: list[_Worker] = []
 
-    def wait_one(pending):
-        done, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
-        first = next(iter(done))
-        return first.result(), [f for f in pending if f is not first]
+    def assign(worker: _Worker) -> None:
+        worker.spec = next(items, None)
+        if worker.spec is not None:
+            worker.conn.send(worker.spec)
 
-    pool = cf.ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init)
     try:
-        yield from _bounded(items, lambda s: pool.submit(run_episode, s), wait_one, 2 * workers)
-    finally:  # on Ctrl-C too: drop what has not started; the finished episodes are saved
-        pool.shutdown(wait=True, cancel_futures=True)
+        for _ in range(workers):
+            pool.append(_Worker(context))
+            assign(pool[-1])
+        while busy := [w for w in pool if w.spec is not None]:
+            ready = set(mp_connection.wait([w.conn for w in busy]))
+            for i, worker in enumerate(pool):
+                if worker.spec is None or worker.conn not in ready:
+                    continue
+                result = worker.result()
+                if result is None:  # the worker died: its episode failed, a new one goes on
+                    failure = worker.death()
+                    result = _dead_worker_row(worker.spec, failure, worker.process.pid)
+                    worker.stop()
+                    pool[i] = worker = _Worker(context)
+                yield result
+                assign(worker)
+    finally:  # on Ctrl-C too: drop what has not finished; the finished episodes are saved
+        for worker in pool:
+            worker.stop()
 
 
 def _ray(items: Iterable[dict[str, Any]], workers: int, address: str | None):
@@ -189,7 +298,7 @@ def _ray(items: Iterable[dict[str, Any]], workers: int, address: str | None):
             kwargs["num_cpus"] = workers
         ray.init(address=address, **kwargs)
     remote = ray.remote(num_cpus=1, max_retries=1)(run_episode)
-    env = {"env_vars": {v: "1" for v in ("OMP_NUM_THREADS", "MKL_NUM_THREADS")}}
+    env = {"env_vars": dict.fromkeys(THREAD_VARIABLES, "1")}  # set before the worker starts
     window = 2 * (workers if address is None else int(ray.cluster_resources().get("CPU", 1)))
 
     def wait_one(pending):
@@ -214,7 +323,12 @@ class RunSummary:
     planned: int
     already_done: int
     ran: int
-    failed: int
+    failed: int  # of those that ran
+    kept_failed: int = 0  # failed in an earlier session and kept (`keep_failed`)
+
+    @property
+    def failed_total(self) -> int:
+        return self.failed + self.kept_failed
 
 
 def run_study(
@@ -226,8 +340,14 @@ def run_study(
     existing: ExistingPolicy = "refuse",
     ray_address: str | None = None,
     progress: bool = True,
+    keep_failed: bool = False,
 ) -> RunSummary:
-    """Run every episode of `study` that `out` does not hold yet; see the module docstring."""
+    """Run every episode of `study` that `out` does not hold yet; see the module docstring.
+
+    Holds the run directory's lock throughout (a second writer is refused). Failed episodes,
+    and those whose trace is missing or unreadable, run again unless `keep_failed` (which
+    keeps the failed ones). `failed` counts the failed episodes of the study after the run
+    (the kept ones included)."""
     if backend not in BACKENDS:
         raise ValueError(f"backend: unknown {backend!r}; allowed: {', '.join(BACKENDS)}")
     if workers is None:
@@ -235,11 +355,18 @@ def run_study(
     if workers < 1:
         raise ValueError(f"workers: must be >= 1, got {workers}")
     run = RunDirectory(out)
-    outcome = run.prepare(study, existing)
+    with run.lock():
+        outcome = run.prepare(study, existing)
+        return _run_locked(study, run, outcome, backend, workers, ray_address, progress,
+                           keep_failed)  # fmt: skip
+
+
+def _run_locked(study, run, outcome, backend, workers, ray_address, progress, keep_failed):
     plan = study.episodes()
-    done = run.done_keys()
+    done = run.done_keys(keep_failed=keep_failed)
     todo = [e.to_dict() for e in plan if e.key not in done]
     already = len(plan) - len(todo)
+    kept_failed = sum(bool(r.get("failure")) for r in run.rows() if r["key"] in done)
     failed = 0
     described = set(run.controller_info())
     bar = tqdm(
@@ -262,4 +389,4 @@ def run_study(
             failed += bool(row.get("failure"))
             bar.set_postfix(failed=failed, refresh=False)
             bar.update()
-    return RunSummary(run.path, outcome, len(plan), already, len(todo), failed)
+    return RunSummary(run.path, outcome, len(plan), already, len(todo), failed, kept_failed)

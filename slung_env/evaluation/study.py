@@ -18,12 +18,17 @@ A study file is TOML (or YAML with PyYAML installed)::
     navigation_errors = [true, false]
 
 Conditions (`CONDITIONS`): observation_mode, navigation_errors, wind_speed [m/s], turbulence,
-planner_dt [s] (the knot spacing of controllers whose constructor takes `dt`; "default"
-keeps theirs, and for the others the axis collapses), latency ("off", "measured": the
+planner_dt [s] in [0.01, 1] (the knot spacing of controllers whose constructor takes `dt`;
+"default" keeps theirs, and for the others the axis collapses), latency ("off", "measured": the
 controller's own compute time delays its command, or a fixed number of seconds).
 
 Each episode has a key: a hash of everything that decides its outcome, so an episode shared
-by two blocks runs once and a resumed run finds what is done.
+by two blocks runs once and a resumed run finds what is done. The key does not hold the code
+version: each row carries it (`store.code_version`), and the run directory refuses to mix
+versions unless told to.
+
+Controller options are checked at parse time against the controller's constructor (as
+`make_controller` does), so a typo fails before any episode runs.
 """
 
 from __future__ import annotations
@@ -86,10 +91,20 @@ def _wind_speed(field_name: str, value: Any) -> float:
     return _number(field_name, value, 0.0, 30.0)  # [m/s] E: beyond 30 m/s nobody flies a load
 
 
+PLANNER_DT_MIN = 0.01  # [s] 1200 knots over the planners' 12 s horizon
+
+
 def _planner_dt(field_name: str, value: Any) -> float | str:
-    if value in (None, DEFAULT_DT):
+    if value is None or (isinstance(value, str) and value == DEFAULT_DT):
         return DEFAULT_DT
-    return _number(field_name, value, 0.0, 1.0, open_low=True)  # [s] E: 10 knots/s at least
+    try:  # [s] E: 10 knots/s at least; below 0.01 s the knots exhaust time and memory
+        return _number(field_name, value, PLANNER_DT_MIN, 1.0)
+    except ValueError as err:
+        raise ValueError(
+            f"{err} (the planners' knots are horizon / dt, 1200 over the 12 s horizon at "
+            f"{PLANNER_DT_MIN} s; their cycle time and memory grow with the knots, and 1e-6 s "
+            "means 12 million knots: out of memory)"
+        ) from None
 
 
 def _latency(field_name: str, value: Any) -> float | str:
@@ -231,6 +246,26 @@ def _accepts_dt(controller: str) -> bool:
         return False
 
 
+def check_controller_options(name: str, options: Mapping[str, Any]) -> None:
+    """Refuse keywords that the controller's constructor does not take, as
+    `slung_env.controllers.make_controller` does, without building the controller."""
+    cls = available_controllers()[name].load()
+    try:
+        parameters = inspect.signature(cls).parameters
+    except (TypeError, ValueError):
+        return  # no signature to check against: the episode's set-up will tell
+    if any(p.kind is p.VAR_KEYWORD for p in parameters.values()):
+        return
+    unknown = sorted(set(options) - set(parameters))
+    if unknown:
+        close = difflib.get_close_matches(unknown[0], list(parameters), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ValueError(
+            f"{unknown[0]}: not an option of controller {name!r}{hint}; "
+            f"allowed: {', '.join(parameters) or 'none'}"
+        )
+
+
 # ------------------------------------------------------------------------ parsing
 
 STUDY_KEYS = ("name", "duration", "camera_scale", "controller_options", "block")
@@ -247,16 +282,30 @@ def _as_list(value: Any) -> list:
     return list(value) if isinstance(value, list | tuple) else [value]
 
 
+def _names(values: Any, field_name: str) -> tuple[str, ...]:
+    names = _as_list(values)
+    for v in names:
+        if not isinstance(v, str):
+            raise ValueError(f"{field_name}: expected names (strings), got {v!r}")
+    return tuple(dict.fromkeys(names))
+
+
 def _seeds(values: Any, where: str) -> tuple[int, ...]:
     seeds = []
     for v in _as_list(values):
         if isinstance(v, str) and "-" in v.strip("-"):
             low, high = v.split("-", 1)
             try:
-                seeds.extend(range(int(low), int(high) + 1))
-                continue
+                span = range(int(low), int(high) + 1)
             except ValueError:
-                pass
+                span = None
+            if span is not None:
+                if not span:
+                    raise ValueError(f"{where}seeds: the range {v!r} is empty ('a-b' needs a <= b)")
+                if span.start < 0:
+                    raise ValueError(f"{where}seeds: must be >= 0, got {v!r}")
+                seeds.extend(span)
+                continue
         if isinstance(v, bool) or not isinstance(v, int | str):
             raise ValueError(f"{where}seeds: expected integers >= 0 or ranges 'a-b', got {v!r}")
         try:
@@ -273,6 +322,8 @@ def _seeds(values: Any, where: str) -> tuple[int, ...]:
 
 def parse_block(d: Mapping[str, Any], index: int = 0) -> Block:
     """A Block from a mapping (a study file's [[block]] table or the CLI's flags)."""
+    if not isinstance(d, Mapping):
+        raise ValueError(f"block {index + 1}: expected a table of keys, got {d!r}")
     where = f"block {index + 1} ({d.get('name', 'unnamed')!r}): "
     for key in d:
         if key not in BLOCK_KEYS:
@@ -281,13 +332,13 @@ def parse_block(d: Mapping[str, Any], index: int = 0) -> Block:
     for required in ("controllers", "maneuvers"):
         if not _as_list(d.get(required, [])):
             raise ValueError(f"{where}{required}: at least one is needed")
-    controllers = tuple(dict.fromkeys(_as_list(d["controllers"])))
+    controllers = _names(d["controllers"], f"{where}controllers")
     for c in controllers:
         if c not in known:
             raise ValueError(
                 f"{where}controllers: unknown {c!r}; registered: {', '.join(sorted(known))}"
             )
-    maneuvers = tuple(dict.fromkeys(_as_list(d["maneuvers"])))
+    maneuvers = _names(d["maneuvers"], f"{where}maneuvers")
     for m in maneuvers:
         if m not in MANEUVER_NAMES:
             raise ValueError(f"{where}maneuvers: unknown {m!r}; known: {', '.join(MANEUVER_NAMES)}")
@@ -315,6 +366,8 @@ def parse_study(d: Mapping[str, Any], source: str = "study") -> Study:
         blocks = d.get("block", [])
         if isinstance(blocks, Mapping):
             blocks = [blocks]
+        if not isinstance(blocks, list | tuple):
+            raise ValueError(f"block: expected [[block]] tables, got {blocks!r}")
         if not blocks:
             raise ValueError("block: a study needs at least one [[block]]")
         duration = d.get("duration")
@@ -335,6 +388,10 @@ def parse_study(d: Mapping[str, Any], source: str = "study") -> Study:
                     f"controller_options: unknown controller {name!r}; "
                     f"registered: {', '.join(sorted(known))}"
                 )
+            try:
+                check_controller_options(name, options[name])
+            except ValueError as err:
+                raise ValueError(f"controller_options.{name}: {err}") from None
         return Study(
             name=str(d.get("name", "study")),
             blocks=tuple(parse_block(b, i) for i, b in enumerate(blocks)),

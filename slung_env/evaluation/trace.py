@@ -21,10 +21,15 @@ steps between them (commands, rewards, compute times).
 | reward | (K,) | - | the env's reward (minus the eq. 67 running cost over the step) |
 | cost_position, cost_velocity, cost_control | (K,) | - | the eq. 67 terms over the step |
 | saturated | (K,) | - | command entries the env saturated |
+
+A trace that cannot be read (not a zip, truncated, a column missing, a bad checksum) raises
+`TraceError`, which names the file; `trace_problem` says what is wrong without raising.
 """
 
 from __future__ import annotations
 
+import zipfile
+import zlib
 from pathlib import Path
 from typing import Any
 
@@ -123,7 +128,39 @@ def write_trace(path: Path, columns: dict[str, np.ndarray]) -> None:
     atomic_write(Path(path), lambda f: np.savez_compressed(f, **columns))
 
 
-def read_trace(path: Path) -> dict[str, np.ndarray]:
-    """All columns of a trace file, loaded into memory (one episode)."""
-    with np.load(Path(path)) as data:
-        return {k: data[k] for k in data.files}
+class TraceError(ValueError):
+    """A trace file that cannot be read; the message names the file."""
+
+
+_READ_ERRORS = (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile, zlib.error)
+
+
+def trace_problem(path: Path) -> str | None:
+    """None if the trace at `path` holds every column with good checksums, else what is wrong
+    (naming the file). Reads the whole file once; loads no arrays."""
+    path = Path(path)
+    if not path.is_file():
+        return f"{path}: trace missing"
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = {n.removesuffix(".npy") for n in archive.namelist()}
+            missing = sorted((set(STATE_COLUMNS) | set(STEP_COLUMNS)) - names)
+            if missing:
+                return f"{path}: unreadable trace (columns missing: {', '.join(missing)})"
+            bad = archive.testzip()
+            if bad is not None:
+                return f"{path}: unreadable trace (bad checksum in {bad})"
+    except _READ_ERRORS as err:
+        return f"{path}: unreadable trace ({type(err).__name__}: {err})"
+    return None
+
+
+def read_trace(path: Path, columns: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
+    """The columns (default: all) of a trace file, loaded into memory (one episode); a file
+    that cannot be read raises `TraceError` naming it."""
+    path = Path(path)
+    try:
+        with np.load(path) as data:
+            return {k: data[k] for k in (data.files if columns is None else columns)}
+    except _READ_ERRORS as err:
+        raise TraceError(f"{path}: unreadable trace ({type(err).__name__}: {err})") from None

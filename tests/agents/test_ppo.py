@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -54,18 +55,68 @@ def test_a_smoke_run_writes_a_policy_that_loads_and_acts(smoke_run):
     assert action.shape == (9,) and np.all(np.isfinite(action))
 
 
-def test_resume_continues_the_step_count(smoke_run, tmp_path):
+def test_resume_continues_the_step_count(smoke_run, tmp_path, monkeypatch):
+    import os
     import shutil
 
     run = tmp_path / "resumed"
     shutil.copytree(smoke_run, run)
     before = json.loads((run / "evaluations.json").read_text())
+    # a run killed after an evaluation at 1536 but before its checkpoint there (eval-every
+    # below checkpoint-every): the resumed run evaluates 1536 again and must not keep both
+    stale = {"timesteps": 1536, "mean_return": 12345.0, "wall_seconds": 1.0}
+    (run / "evaluations.json").write_text(json.dumps([*before, stale]))
+    replaced, real_replace = [], os.replace
+    monkeypatch.setattr(os, "replace", lambda a, b: (replaced.append(Path(b).name),
+                                                     real_replace(a, b))[1])  # fmt: skip
     assert train_main(["--out", str(run), *SMOKE[:1], "2048", *SMOKE[2:]]) == 0
     after = json.loads((run / "evaluations.json").read_text())
-    assert [e["timesteps"] for e in after[: len(before)]] == [e["timesteps"] for e in before]
+    steps = [e["timesteps"] for e in after]
+    assert steps[: len(before)] == [e["timesteps"] for e in before]
     assert after[-1]["timesteps"] >= 2048 > before[-1]["timesteps"]
+    assert len(steps) == len(set(steps)), steps
+    assert 12345.0 not in [e["mean_return"] for e in after]
+    assert {"config.json", "evaluations.json"} <= set(replaced)  # written atomically
     with pytest.raises(ValueError, match=r"config: .*config.json holds a different config"):
         train_main(["--out", str(run), *SMOKE, "--seed", "5"])
+
+
+def test_a_changed_setting_is_refused_with_the_keys_and_both_values(smoke_run, tmp_path):
+    import shutil
+
+    run = tmp_path / "changed"
+    shutil.copytree(smoke_run, run)
+    with pytest.raises(ValueError) as info:
+        train_main(["--out", str(run), *SMOKE, "--seed", "5", "--n-steps", "128"])
+    message = str(info.value)
+    assert "seed: 0 in the run, 5 now" in message and "n_steps: 256 in the run, 128 now" in message
+    assert "only timesteps, vector_backend may change" in message
+
+
+def test_a_checkpoint_without_its_config_is_refused(smoke_run, tmp_path):
+    import shutil
+
+    run = tmp_path / "noconfig"
+    shutil.copytree(smoke_run, run)
+    (run / "config.json").unlink()
+    with pytest.raises(ValueError, match=r"checkpoint.model.zip exists but .*config.json does not"):
+        train_main(["--out", str(run), *SMOKE, "--seed", "5"])
+    (run / "config.json").write_text('{"seed": ')  # torn
+    with pytest.raises(ValueError, match=r"config.json is not valid JSON"):
+        train_main(["--out", str(run), *SMOKE])
+
+
+def test_a_run_stopped_before_its_first_checkpoint_says_it_restarts_from_zero(
+    smoke_run, tmp_path, capsys
+):
+    import shutil
+
+    run = tmp_path / "early"
+    shutil.copytree(smoke_run, run)
+    shutil.rmtree(run / "checkpoint")
+    (run / "evaluations.json").unlink()
+    assert train_main(["--out", str(run), *SMOKE[:1], "64", *SMOKE[2:]]) == 0
+    assert "no checkpoint yet: starting from step 0" in capsys.readouterr().out
 
 
 def test_bad_policy_files(tmp_path):
@@ -128,3 +179,17 @@ def test_sac_smoke_run(tmp_path):
     obs, info = env.reset(seed=0)
     controller.reset(info["task"], obs, info)
     assert np.all(np.isfinite(controller.act(obs, info)))
+
+
+def test_loading_a_policy_is_said_to_run_its_code(tmp_path, capsys):
+    """model.zip and vecnormalize.pkl are unpickled: a policy directory is trusted code."""
+    assert "trusted code" in PPOController.__doc__ and "pickle" in PPOController.__doc__
+    (tmp_path / "model.zip").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match=r"trusted code"):
+        PPOController(tmp_path)
+    from slung_env.evaluation.cli import main as eval_main
+
+    for cli in (lambda: train_main(["--help"]), lambda: eval_main(["run", "--help"])):
+        with pytest.raises(SystemExit):
+            cli()
+        assert "trust" in capsys.readouterr().out

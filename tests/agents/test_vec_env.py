@@ -118,8 +118,11 @@ def test_seeds_options_attributes_methods_and_render():
     )
     np.testing.assert_array_equal(obs, reference.reset(seed=11)[0])
     assert env._seeds == [None, None, None]  # used once, as SB3's VecEnvs do
+    env.set_options({})
+    env.reset()  # one dict for all envs is passed on (SlungLoadEnv takes no option keys)
     env.set_options({"unused": 1})
-    env.reset()  # SlungLoadEnv ignores options; one dict for all envs is passed on
+    with pytest.raises(ValueError, match=r"options: unknown key\(s\) \['unused'\]"):
+        env.reset()
     env.set_options([{"a": 1}, {}, {}])
     with pytest.raises(ValueError, match="options: a gymnasium VectorEnv takes one options dict"):
         env.reset()
