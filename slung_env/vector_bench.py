@@ -6,9 +6,9 @@ on every core; each as a ratio to the single env measured in the same run (media
 repeats, cases interleaved). Commands are scattered about each vehicle's position so the
 vehicles stay in the air, the maneuver mix of `slung-train` (hover, way-point, circle).
 Also: the memory per env in the batch (resident-set growth from N = 16 to N = 256 over the
-240 envs), and numba's first-call compile time of the batched step (in a fresh process with an
-empty cache, against the same process's second call). `vector_table` is the `vector` entry
-point of `slung_env.benchmarks`.
+240 envs, in a fresh process), and numba's first-call compile time of the batched step (in a
+fresh process with an empty cache, against the same process's second call). `vector_table` is
+the `vector` entry point of `slung_env.benchmarks`.
 """
 
 from __future__ import annotations
@@ -24,7 +24,6 @@ import numpy as np
 from tqdm import tqdm
 
 from slung_env.env import SlungLoadEnv
-from slung_env.env_bench import resident_megabytes
 from slung_env.evaluation.bench import BenchmarkTable
 from slung_env.vector_env import SlungLoadVectorEnv
 
@@ -98,15 +97,30 @@ def speed_rows(
     return [(c[0], c[1], c[2], steps / float(np.median(walls[k]))) for k, c in enumerate(cases)]
 
 
+_MEMORY_PROBE = """
+import sys, numpy as np
+from slung_env.env_bench import resident_megabytes
+from slung_env.vector_bench import MANEUVERS, batch_steps
+from slung_env.vector_env import SlungLoadVectorEnv
+small, large = int(sys.argv[1]), int(sys.argv[2])
+rng = np.random.default_rng(1)
+first = SlungLoadVectorEnv(small, maneuver=MANEUVERS, observation_mode="synthetic")
+batch_steps(first, 5, rng)
+before = resident_megabytes()
+second = SlungLoadVectorEnv(large, maneuver=MANEUVERS, observation_mode="synthetic")
+batch_steps(second, 5, rng)
+print((resident_megabytes() - before) / (large - small))
+"""
+
+
 def memory_per_env(small: int = 16, large: int = 256) -> float:
-    """MB of resident memory per env in the batch (N = small -> large, after steps)."""
-    rng = np.random.default_rng(1)
-    first = SlungLoadVectorEnv(small, maneuver=MANEUVERS, observation_mode="synthetic")
-    batch_steps(first, 5, rng)
-    before = resident_megabytes()
-    second = SlungLoadVectorEnv(large, maneuver=MANEUVERS, observation_mode="synthetic")
-    batch_steps(second, 5, rng)
-    return (resident_megabytes() - before) / (large - small)
+    """MB of resident memory per env in the batch: the growth from a batch of `small` envs to
+    one of `large` more, in a fresh process (so no freed memory of other cases is reused)."""
+    out = subprocess.run(
+        [sys.executable, "-c", _MEMORY_PROBE, str(small), str(large)],
+        capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    return float(out.stdout.split()[-1])
 
 
 _COMPILE_PROBE = """
