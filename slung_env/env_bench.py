@@ -9,6 +9,7 @@ a long episode (the pipeline's history is bounded, nothing grows with the episod
 
 from __future__ import annotations
 
+import gc
 import os
 import time
 from dataclasses import dataclass
@@ -83,21 +84,33 @@ def env_benchmark(
     ]
 
 
-def memory_figures(long_steps: int = 20_000) -> dict[str, float]:
-    """MB added by one env (after a reset), and the growth over `long_steps` steps."""
+def memory_figures(
+    long_steps: int = 20_000, observation_mode: str = "synthetic", warm_steps: int = 1000
+) -> dict[str, float]:
+    """MB added by one env of `observation_mode` (after a reset), and the growth over
+    `long_steps` steps after `warm_steps` (random commands, resetting at an episode's end).
+
+    A first env of the mode is made and stepped (and kept) before the base is read, so that
+    the one-off costs (numba loading its compiled functions, the modules' first allocations)
+    are not charged to the env measured. The resident set is the whole process's: run it in
+    a fresh process (other objects freed meanwhile would count).
+    """
+    rng = np.random.default_rng(1)
+    warm = SlungLoadEnv("hover", observation_mode=observation_mode)
+    random_steps(warm, 5, rng)
+    gc.collect()  # earlier garbage freed now, not during the measurement
     base = resident_megabytes()
-    env = SlungLoadEnv("hover", observation_mode="synthetic")
+    env = SlungLoadEnv("hover", observation_mode=observation_mode)
     env.reset(seed=0)
     one_env = resident_megabytes() - base
-    rng = np.random.default_rng(1)
-    random_steps(env, 1000, rng)
+    random_steps(env, warm_steps, rng)
+    gc.collect()
     before = resident_megabytes()
     random_steps(env, long_steps, rng)
-    return {
-        "one_env_mb": one_env,
-        "growth_mb": resident_megabytes() - before,
-        "steps": float(long_steps),
-    }
+    gc.collect()
+    growth = resident_megabytes() - before
+    del warm
+    return {"one_env_mb": one_env, "growth_mb": growth, "steps": float(long_steps)}
 
 
 def env_table(quick: bool = False, progress: bool = True) -> BenchmarkTable:

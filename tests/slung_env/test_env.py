@@ -97,12 +97,22 @@ def test_ground_contact_terminates():
     assert terminated and info["failure"] == "ground contact" and not truncated
 
 
+# The through-the-env figures are deterministic: a fixed seed, and in the "synthetic" mode
+# its seeded noise; they are asserted as measured (to 14 digits), the README's rounded
+# figures beside. What can move them is round-off in the compiled (numba) code: a fresh
+# build for a generic x86-64 CPU (NUMBA_CPU_NAME=generic: no FMA/AVX, a cold cache) against
+# the warm native cache moved VI-DDP's true-mode figure by 3e-14 relative and its load
+# trajectory by 1e-13 m over the 90 s; the reference follower's not at all. FIGURE_RTOL
+# leaves 3000x that for other compilers and libms, still 7 digits below the README's rounding.
+FIGURE_RTOL = 1e-10  # relative
+
+
 def test_controllers_through_the_env_reproduce_section_7():
     # Hover with the 5 and 10 ft/s kicks, true state (Sec. 7.3's error-free navigation).
-    # Measured 25-35 s after the 10 ft/s kick: reference follower 12.6 ft (Fig. 9: a large
-    # oscillation), VI-DDP 0.02 ft (Fig. 18); returns -21500 and -2810.
+    # README: 25-35 s after the 10 ft/s kick, reference follower 12.6 ft (Fig. 9: a large
+    # oscillation), VI-DDP 0.02 ft (Fig. 18).
     env = SlungLoadEnv("hover", observation_mode="true")
-    late = {}
+    late, returns = {}, {}
     for name in ("reference", "vi-ddp"):
         observations, rewards, infos = run_controller(env, make_controller(name), seed=0)
         assert infos[-1]["failure"] == "" and len(rewards) == 900
@@ -111,9 +121,18 @@ def test_controllers_through_the_env_reproduce_section_7():
             np.array([o["load_position"][0] - o["reference_position"][0, 0] for o in observations])
             / FT
         )
-        late[name] = np.max(np.abs(error[(t >= 75) & (t < 85)]))
-    assert late["reference"] > 8.0
-    assert late["vi-ddp"] < 0.5
+        late[name] = float(np.max(np.abs(error[(t >= 75) & (t < 85)])))
+        returns[name] = float(np.sum(rewards))
+    assert late == pytest.approx(TRUE_LATE, rel=FIGURE_RTOL)
+    assert returns == pytest.approx(TRUE_RETURNS, rel=FIGURE_RTOL)
+    assert round(late["reference"], 1) == 12.6 and round(late["vi-ddp"], 2) == 0.02  # README
+
+
+TRUE_LATE = {
+    "reference": 12.603975581950,
+    "vi-ddp": 0.016727339318044,
+}  # [ft] max |x error| 75-85 s
+TRUE_RETURNS = {"reference": -21595.101888691, "vi-ddp": -2788.7612382707}
 
 
 def test_learner_wrapper_is_accepted_by_stable_baselines3_and_drives_the_command():
@@ -247,11 +266,24 @@ def test_synthetic_sensing_vi_ddp_holds_the_paper_figures():
             "estimate": np.sqrt(np.mean(np.sum((estimate - lid)[:, :2] ** 2, axis=1))) / FT,
             "frames": infos[-1]["frames"],
         }
-    assert out["vi-ddp"]["steady"] < 2.5
-    assert out["vi-ddp"]["late"] < 2.0
-    assert out["reference"]["late"] > 8.0
-    assert 0.05 < out["vi-ddp"]["estimate"] < 1.0
-    assert out["vi-ddp"]["frames"] == pytest.approx(90.0 / 0.133, rel=0.02)
+    for name, figures in SYNTHETIC_FIGURES.items():
+        assert out[name] == pytest.approx(figures, rel=FIGURE_RTOL), name
+    vi, ref = out["vi-ddp"], out["reference"]
+    assert vi["steady"] < 2.5  # the paper's bound
+    assert (round(vi["steady"], 2), round(vi["late"], 2), round(ref["late"], 1)) == (
+        0.43,
+        0.25,
+        12.6,
+    )  # README
+    assert round(vi["estimate"], 2) == 0.44 and vi["frames"] == 677  # README
+
+
+SYNTHETIC_FIGURES = {  # [ft] measured, frames
+    "reference": {"steady": 7.1522080003693, "late": 12.603975581950, "estimate": 0.43317667232189,
+                  "frames": 677},
+    "vi-ddp": {"steady": 0.43270482534998, "late": 0.24591320217419, "estimate": 0.44000002193024,
+               "frames": 677},
+}  # fmt: skip
 
 
 @pytest.mark.parametrize(
@@ -270,10 +302,19 @@ def test_vi_and_euler_ddp_track_better_than_the_reference_after_the_transient(ma
         error = np.linalg.norm((load - env.task.load_reference(t).position)[:, :2], axis=1) / FT
         w = (t >= window[0]) & (t < window[1])
         rms[name] = float(np.sqrt(np.mean(error[w] ** 2)))
-    assert rms["reference"] > 4.0
-    for name in ("vi-ddp", "euler-ddp"):
-        assert rms[name] < 1.0
-        assert rms[name] < 0.2 * rms["reference"]
+    assert rms == pytest.approx(TRACKING_RMS[maneuver], rel=FIGURE_RTOL)
+    readme = {"waypoint": (15.5, 0.36, 0.40), "circle": (6.7, 0.48, 0.56)}[maneuver]
+    assert (round(rms["reference"], 1), round(rms["vi-ddp"], 2), round(rms["euler-ddp"], 2)) == (
+        readme
+    )
+
+
+TRACKING_RMS = {  # [ft] horizontal load error RMS after the transient, measured
+    "waypoint": {"reference": 15.526950626519, "vi-ddp": 0.35658662855012,
+                 "euler-ddp": 0.40180050691663},
+    "circle": {"reference": 6.7231580771484, "vi-ddp": 0.47553273893079,
+               "euler-ddp": 0.55694604063273},
+}  # fmt: skip
 
 
 @settings(max_examples=12, deadline=None)
@@ -461,3 +502,45 @@ def test_a_world_too_fine_to_step_is_refused_when_the_env_is_built():
 
     with pytest.raises(ValueError, match=r"^substeps: .*implicit_time_step=1e-08"):
         SlungLoadEnv(world=WorldParams(implicit_time_step=1e-8))
+
+
+MEMORY_STEPS = 3000  # random-command steps (three 90 s hover episodes and their resets)
+# RSS moves in malloc's chunks, not per object: its heap grows and trims by 128 kB and more,
+# hence 0.5 MB for the synthetic env. The camera env allocates and frees frame-sized arrays
+# (a 1360 x 1024 channel is 1.4 MB) every frame, which malloc keeps or gives back: 1.4 MB.
+# A history kept per step would show: 300 B per tick is 9 MB over MEMORY_STEPS.
+MEMORY_NOISE_MB = {"synthetic": 0.5, "camera": 1.4}
+
+
+@pytest.mark.parametrize(
+    ("mode", "one_env_mb"),
+    [
+        ("synthetic", 0.1),  # README 0.1 MB; measured 0.00-0.03 MB
+        # README 8.4 MB; measured 9.8, 9.8 and 8.6 MB (warm-up 300, 1000, 1000 steps)
+        pytest.param("camera", 9.2, marks=pytest.mark.slow),
+    ],
+)
+def test_memory_figures_one_env_and_flat_over_long_episodes(mode, one_env_mb):
+    # README: a synthetic env adds 0.1 MB and a camera env 8.4 MB (its renderer), flat over
+    # long episodes. `env_bench.memory_figures`, with a shorter run than its 20,000 steps.
+    # The first episodes make one-off allocations (0.5 MB: after a 300-step warm-up the
+    # synthetic env grew 0.52 MB over 3000 steps and 0.55 MB over 12,000), so the warm-up
+    # is two episodes. Measured growth over the 3000 steps then: synthetic 0.008 MB; camera
+    # (300-step warm-up) 0.79 and 0.59 MB, 0.42 MB over 6000: malloc's noise, not a leak.
+    # In a fresh process: the resident set is the process's, and the garbage of the tests
+    # before (their envs) freed meanwhile once made it shrink by 18 MB.
+    import json
+    import subprocess
+    import sys
+
+    code = (
+        "import json; from slung_env.env_bench import memory_figures; print(json.dumps("
+        f"memory_figures(long_steps={MEMORY_STEPS}, observation_mode={mode!r}, warm_steps=2000)))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    figures = json.loads(done.stdout.strip().splitlines()[-1])
+    noise = MEMORY_NOISE_MB[mode]
+    assert figures["steps"] == MEMORY_STEPS
+    assert abs(figures["growth_mb"]) < noise, figures
+    assert figures["one_env_mb"] == pytest.approx(one_env_mb, abs=noise), figures

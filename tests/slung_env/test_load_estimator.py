@@ -90,7 +90,11 @@ def test_exact_equations_match_a_cartesian_pendulum_with_an_accelerating_pivot()
     assert np.max(np.abs(np.linalg.norm(cart.y[:3], axis=0) - L)) < 1e-8  # the rod holds
     reference = _angles_from_cartesian(cart.y[:3])
     exact = _solve_angles(x0, _hook_acceleration, "exact", t)
-    assert np.max(np.abs(exact[:2] - reference)) < 1e-6
+    # README: 7e-12 rad; measured 7.13e-12. What is left is the two DOP853 integrations' own
+    # global error at rtol = atol = 1e-12 over 20 s, not a model error; it moves with their
+    # step sequences (scipy version, libm round-off), so the figure is asserted to +-50 %.
+    error = np.max(np.abs(exact[:2] - reference))
+    assert error == pytest.approx(7e-12, rel=0.5), error
     paper = _solve_angles(x0, _hook_acceleration, "paper", t)
     assert np.max(np.abs(paper[:2] - reference)) > 0.1  # eqs. 58-59 are far off here
 
@@ -193,12 +197,12 @@ def _attitude(t: float, phase: np.ndarray) -> np.ndarray:
     return Rotation.from_rotvec(rotvec).as_quat(scalar_first=True)
 
 
-def _run(seed: int, duration: float, x_true0=None):
-    """Truth from the exact model with the filter's own process noise Q and camera noise R,
-    error-free navigation. Returns (times, errors (K, 4), covariances (K, 4, 4), nis (K,))
-    at the K camera updates."""
+def _run(seed: int, duration: float, x_true0=None, filter_params=PARAMS):
+    """Truth from the exact model with the process noise Q and camera noise R of PARAMS,
+    error-free navigation; the filter runs with `filter_params` (PARAMS: its own Q and R).
+    Returns (times, errors (K, 4), covariances (K, 4, 4), nis (K,)) at the K camera updates."""
     rng = np.random.default_rng(seed)
-    est = LoadEstimator(PARAMS)
+    est = LoadEstimator(filter_params)
     P0 = PARAMS.initial_covariance
     x = rng.multivariate_normal(np.zeros(4), P0) if x_true0 is None else np.array(x_true0)
     chol_q = np.linalg.cholesky(PARAMS.process_covariance(DT))
@@ -221,10 +225,37 @@ def _run(seed: int, duration: float, x_true0=None):
     return np.array(times), np.array(errors), np.array(covariances), np.array(nis)
 
 
+# Converged: angle error |e[:2]| < 0.2 deg and rate error |e[2:]| < 1.5 deg/s (the bounds the
+# settled filter keeps, checked below; its angle sigma settles at 0.066 deg), from then on.
+CONVERGED_ANGLE, CONVERGED_RATE = np.radians(0.2), np.radians(1.5)  # [rad], [rad/s]
+FRAME = FRAME_STEPS * DT  # [s] the time between updates
+
+
+def _convergence_time(t: np.ndarray, e: np.ndarray, rates: bool = True) -> float:
+    """The first update time from which on the error stays converged (angles and, with
+    `rates`, the rates)."""
+    above = np.linalg.norm(e[:, :2], axis=1) >= CONVERGED_ANGLE
+    if rates:
+        above |= np.linalg.norm(e[:, 2:], axis=1) >= CONVERGED_RATE
+    (index,) = np.nonzero(above)
+    assert index.size == 0 or index[-1] + 1 < t.size, "never converged"
+    return float(t[0] if index.size == 0 else t[index[-1] + 1])
+
+
 def test_converges_from_a_20_degree_initial_error():
     x_true0 = [np.radians(20.0) / np.sqrt(2), -np.radians(20.0) / np.sqrt(2), 0.0, 0.0]
     t, e, P, _ = _run(5, 6.0, x_true0)
     assert np.degrees(np.linalg.norm(x_true0[:2])) == pytest.approx(20.0)
+    # README: "converges from a 20 deg error in about 0.5 s". Measured: 0.39 s (the third
+    # update), the angles alone 0.26 s (the second). A convergence time is a whole number
+    # of frames (an update every 0.13 s), so it is asserted to the frame (+-half a frame);
+    # over noise seeds 0-9 it is 3 frames, 4 for one seed (the noise of the updates).
+    assert _convergence_time(t, e) == pytest.approx(3 * FRAME, abs=FRAME / 2)
+    assert _convergence_time(t, e, rates=False) == pytest.approx(2 * FRAME, abs=FRAME / 2)
+    runs = [_run(seed, 3.0, x_true0)[:2] for seed in range(10)]
+    frames = np.round([_convergence_time(*run) / FRAME for run in runs])
+    assert sorted(frames) == [3] * 9 + [4], frames
+    assert {round(_convergence_time(*run, rates=False) / FRAME) for run in runs} == {2}
     late = t >= 3.0
     assert np.degrees(np.max(np.abs(e[late, :2]))) < 0.2  # from 20 deg to < 0.2 deg
     assert np.degrees(np.max(np.abs(e[late, 2:]))) < 1.5  # [deg/s]
@@ -232,22 +263,85 @@ def test_converges_from_a_20_degree_initial_error():
     assert np.all(np.abs(e[late]) < 4.0 * sigmas)
 
 
-def test_nees_and_nis_are_consistent_over_monte_carlo_runs():
-    """50 runs x 20 s, initial states drawn from P0 (20 deg on the angles). The run-averaged
-    NEES (4 dof) and NIS (2 dof) lie in their 95 % chi-square bounds: overall, and at >= 85 %
-    of the update times (95 % expected)."""
-    runs = 50
+RUNS, MC_DURATION, WINDOW = 50, 20.0, 1.0  # Monte Carlo runs, their length, check window [s]
+
+
+def _monte_carlo(filter_params=PARAMS):
+    """RUNS runs x 20 s, initial states drawn from P0 (20 deg on the angles): the update
+    times (K,), NEES (RUNS, K) and NIS (RUNS, K)."""
     nees, nis = [], []
-    for seed in range(runs):
-        _, e, P, nis_run = _run(100 + seed, 20.0)
+    for seed in range(RUNS):
+        t, e, P, nis_run = _run(100 + seed, MC_DURATION, filter_params=filter_params)
         nees.append(np.einsum("ki,kij,kj->k", e, np.linalg.inv(P), e))
         nis.append(nis_run)
-    nees, nis = np.array(nees), np.array(nis)
-    for values, dof in ((nees, 4), (nis, 2)):
-        lo, hi = chi2.ppf([0.025, 0.975], dof * runs) / runs
-        per_time = values.mean(axis=0)
-        assert lo < values.mean() < hi, (dof, values.mean(), lo, hi)
-        assert np.mean((per_time > lo) & (per_time < hi)) >= 0.85
+    return t, np.array(nees), np.array(nis)
+
+
+def _inconsistent_windows(t, nees, nis, alpha=0.05):
+    """The checks that fail, as (statistic, window start [s] or None for the whole run,
+    mean, low, high): in every 1 s window, the run-averaged NEES (4 dof) and NIS (2 dof)
+    inside their two-sided chi-square bounds, and the NIS over the whole run.
+
+    NEES: the errors are correlated in time, so a window's mean is held to the bounds of a
+    single time's, chi2(4 runs) / runs (conservative: averaging correlated values only
+    narrows the spread). NIS: a consistent filter's innovations are white, so the sum over
+    a window's K updates and the runs is chi2(2 runs K), and likewise over the whole run.
+    Bonferroni: each of the 2 W + 1 checks at alpha / (2 W + 1), so a consistent filter
+    fails any with probability <= alpha."""
+    runs = nees.shape[0]
+    window = np.floor(t / WINDOW + 1e-9).astype(int)
+    starts = np.unique(window)
+    a = alpha / (2 * starts.size + 1)
+    everywhere = np.ones(t.size, bool)
+    checks = [("NIS", None, nis, 2, everywhere, True)]  # (name, start, values, dof, mask, pooled)
+    for w in starts:
+        k = window == w
+        checks += [("NEES", w * WINDOW, nees, 4, k, False), ("NIS", w * WINDOW, nis, 2, k, True)]
+    out = []
+    for name, start, values, dof, k, pooled in checks:
+        samples = runs * int(k.sum()) if pooled else runs  # the chi2 terms in the mean
+        lo, hi = chi2.ppf([a / 2, 1 - a / 2], dof * samples) / samples
+        mean = float(values[:, k].mean())
+        if not lo < mean < hi:
+            out.append((name, start, mean, lo, hi))
+    return out
+
+
+def test_nees_and_nis_are_consistent_over_monte_carlo_runs():
+    """README: NEES and NIS over 50 Monte Carlo runs inside their 95 % chi-square bounds,
+    checked in every 1 s window (20 windows x 2 statistics, and the NIS of the whole run;
+    Bonferroni). Measured: NEES 3.7-4.5 per window (bounds 2.83-5.42), 5.18 in the first
+    (the 20 deg transient); NIS 1.83-2.17 (bounds ~1.69-2.34 for 8 updates), 2.32 in the
+    first; the whole run's NIS 2.025 (bounds 1.93-2.07)."""
+    t, nees, nis = _monte_carlo()
+    assert t.size == 153 and np.floor(t[-1] / WINDOW) == 19
+    assert _inconsistent_windows(t, nees, nis) == []
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "wrong",
+    [
+        {"pixel_error": np.sqrt(0.8), "detector_jitter": np.sqrt(0.8)},  # R 20 % low
+        {"pixel_error": np.sqrt(1.2), "detector_jitter": np.sqrt(1.2)},  # R 20 % high
+        {"swing_acceleration_psd": 0.8e-4},  # Q 20 % low
+    ],
+    ids=["R-20%", "R+20%", "Q-20%"],
+)
+def test_the_consistency_check_fails_a_filter_with_R_or_Q_20_percent_off(wrong):
+    """The check above can fail: the truth keeps PARAMS' noise, the filter assumes R or Q
+    20 % off (in variance). R 20 % low or high: the NIS leaves its bounds in 14 and 5 of the
+    windows. Q 20 % low: the whole run's NIS, 2.13. (Q 20 % high is not caught: the NIS of
+    the whole run is 1.944 against a bound of 1.93, the NEES 7 % low in every window, inside
+    the +-30 % that 50 runs resolve.)"""
+    params = LoadEstimatorParams(**wrong)
+    r_ratio = params.measurement_sigma**2 / PARAMS.measurement_sigma**2
+    q_ratio = params.swing_acceleration_psd / PARAMS.swing_acceleration_psd
+    assert sorted([r_ratio, q_ratio, 1.0]) in (  # exactly one of R, Q 20 % off
+        pytest.approx([0.8, 1.0, 1.0]),
+        pytest.approx([1.0, 1.0, 1.2]),
+    )
+    assert _inconsistent_windows(*_monte_carlo(params)) != []
 
 
 # -- navigation errors: the bias of the paper's Fig. 13 -------------------------------------

@@ -28,19 +28,41 @@ def fly(params: SensingParams, steps: int = 60, seed: int = 3):
     return sensing, states
 
 
+def fly_with_history(params: SensingParams, steps: int = 60, seed: int = 3):
+    """`fly`, keeping the filter's whole history: {tick time: (x, P)}, each tick's entry as
+    it stood once every frame captured at or before it had arrived (a later frame rolls the
+    filter back to its own capture time only, so those entries are final)."""
+    world = World(seed=seed)
+    world.reset(np.array([0.0, 0.0, -20.0]))
+    world.set_load_velocity([5.0 * FT, 1.0, 0.0])
+    truth = world.truth()
+    vp = world.params.vehicle
+    sensing = LoadSensing(params, vp.hook_offset, vp.camera_offset, np.random.default_rng(seed))
+    sensing.reset(truth)
+    hold = np.concatenate([truth.vehicle_position, np.zeros(6)])
+    history = {}
+    for _ in range(steps):
+        truth = world.step(hold, 0.1)
+        state = sensing.after_step(truth, world.last_ticks)
+        for t, x, P, _ in sensing._snapshots:
+            if t <= truth.time - params.latency + 1e-9:  # every frame up to t has arrived
+                history[round(t, 9)] = (x.copy(), P.copy())
+    return sensing, state, history
+
+
 def test_latency_is_handled_exactly_by_rollback_and_replay():
-    delayed, _ = fly(SensingParams(mode="synthetic"))
-    prompt, states = fly(SensingParams(mode="synthetic", latency=0.0))
-    by_time = {round(s.time, 6): s for s in states}
-    history = list(delayed._snapshots)
-    horizon = history[-1][0] - 0.133 - 0.2  # every frame captured before this has arrived
-    compared = 0
-    for t, x, _, _ in history:
-        key = round(t, 6)
-        if t <= horizon and key in by_time:
-            np.testing.assert_allclose(x[:2], by_time[key].swing_angles, atol=1e-12)
-            compared += 1
-    assert compared >= 2
+    # README: once every frame has arrived, the history equals a zero-latency filter's to
+    # 1e-12: compared at every flight-control tick of the 6 s, state and covariance. The
+    # two differ in the order of their float operations only (an update between, or after,
+    # the compiled predicts of a step), so round-off is all that is allowed; measured 2e-16
+    # (state) and 3e-19 (covariance).
+    delayed, delayed_state, late = fly_with_history(SensingParams(mode="synthetic"))
+    prompt, prompt_state, now = fly_with_history(SensingParams(mode="synthetic", latency=0.0))
+    assert prompt_state.detections == delayed_state.detections > 40
+    assert set(late) <= set(now) and len(late) == 586  # every tick from 0.01 s to 5.86 s
+    state_error = max(np.max(np.abs(late[t][0] - now[t][0])) for t in late)
+    covariance_error = max(np.max(np.abs(late[t][1] - now[t][1])) for t in late)
+    assert state_error < 1e-12 and covariance_error < 1e-12
     # the delay costs freshness: the latest estimate differs from the prompt one
     assert not np.allclose(delayed.estimator.state, prompt.estimator.state)
 

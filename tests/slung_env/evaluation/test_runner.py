@@ -45,6 +45,19 @@ def _equal_tables(a: dict, b: dict) -> None:
             assert same, f"{key} {field}: {value!r} != {other!r}"
 
 
+def _equal_traces(a: Path, b: Path) -> None:
+    """Every episode's trace in run directories a and b bit for bit: every column but the
+    measured compute time (wall clock)."""
+    keys = _table(a).keys()
+    assert keys == _table(b).keys() and keys
+    for key in keys:
+        x = read_trace(a / "traces" / f"{key}.npz")
+        y = read_trace(b / "traces" / f"{key}.npz")
+        assert set(x) == set(y) == set(STATE_COLUMNS) | set(STEP_COLUMNS)
+        for column in sorted(set(x) - {"compute_time"}):
+            np.testing.assert_array_equal(x[column], y[column], err_msg=f"{key} {column}")
+
+
 def _study(**block):
     base = {"controllers": ["reference"], "maneuvers": ["hover"], "seeds": [0],
             "observation_mode": ["true"]}  # fmt: skip
@@ -88,11 +101,7 @@ def test_serial_and_process_backends_give_the_same_results(tmp_path):
     run_study(study, tmp_path / "serial", backend="serial", progress=False)
     run_study(study, tmp_path / "process", backend="process", workers=2, progress=False)
     _equal_tables(_table(tmp_path / "serial"), _table(tmp_path / "process"))
-    for key in _table(tmp_path / "serial"):
-        a = read_trace(tmp_path / "serial" / "traces" / f"{key}.npz")
-        b = read_trace(tmp_path / "process" / "traces" / f"{key}.npz")
-        for column in STATE_COLUMNS:
-            np.testing.assert_array_equal(a[column], b[column], err_msg=column)
+    _equal_traces(tmp_path / "serial", tmp_path / "process")
 
 
 def test_ray_backend_gives_the_same_results(tmp_path):
@@ -103,6 +112,7 @@ def test_ray_backend_gives_the_same_results(tmp_path):
     run_study(study, tmp_path / "serial", backend="serial", progress=False)
     run_study(study, tmp_path / "ray", backend="ray", workers=2, progress=False)
     _equal_tables(_table(tmp_path / "serial"), _table(tmp_path / "ray"))
+    _equal_traces(tmp_path / "serial", tmp_path / "ray")
 
 
 def _run_until_rows(args: list[str], episodes: Path, rows: int) -> subprocess.Popen:
