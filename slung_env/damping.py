@@ -38,9 +38,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import os
 import sys
-import tempfile
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -52,6 +50,7 @@ from numpy.typing import ArrayLike
 from tqdm import tqdm
 
 from slung_env.controllers import ControllerBase
+from slung_env.evaluation.store import atomic_write_text
 from slung_env.maneuvers import ReferenceSample, Task
 from slung_env.observation import LOAD_POSITION, LOAD_VELOCITY, TIME
 from slung_env.units import FT
@@ -327,21 +326,7 @@ def _refinement(best: DampingGains, step: Mapping[str, float]) -> list[DampingGa
 
 def _write_atomic(path: Path, record: dict) -> None:
     """Write the JSON beside its destination, fsync, then rename: never half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    umask = os.umask(0)
-    os.umask(umask)
-    try:
-        with os.fdopen(fd, "w") as f:
-            os.fchmod(f.fileno(), 0o666 & ~umask)  # mkstemp's 0600 would hide a shipped file
-            json.dump(record, f, indent=1)
-            f.write("\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_text(path, json.dumps(record, indent=1) + "\n")
 
 
 def _fly_candidates(

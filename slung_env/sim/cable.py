@@ -148,6 +148,25 @@ class CableParams:
 
 
 @njit(cache=True, fastmath=False)
+def segment_drag(pv, s, t0, t1, t2, wind, drag_factor, forces):
+    """Add segment s's cross-flow drag, 1/2 rho C_D D l0 |v_n| v_n on its normal relative
+    velocity (unit direction t), half to each end: forces (n+1, 3) [N]."""
+    r0 = 0.5 * (pv[s, 0] + pv[s + 1, 0]) - wind[0]
+    r1 = 0.5 * (pv[s, 1] + pv[s + 1, 1]) - wind[1]
+    r2 = 0.5 * (pv[s, 2] + pv[s + 1, 2]) - wind[2]
+    along = r0 * t0 + r1 * t1 + r2 * t2
+    n0, n1, n2 = r0 - along * t0, r1 - along * t1, r2 - along * t2
+    speed = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    f = -0.5 * drag_factor * speed
+    forces[s, 0] += f * n0
+    forces[s, 1] += f * n1
+    forces[s, 2] += f * n2
+    forces[s + 1, 0] += f * n0
+    forces[s + 1, 1] += f * n1
+    forces[s + 1, 2] += f * n2
+
+
+@njit(cache=True, fastmath=False)
 def chain_forces(px, pv, wind, l0, k, c, drag_factor, forces, tensions):
     """Forces on the chain points and the segment tensions.
 
@@ -183,20 +202,7 @@ def chain_forces(px, pv, wind, l0, k, c, drag_factor, forces, tensions):
         forces[s + 1, 1] -= tension * t1
         forces[s + 1, 2] -= tension * t2
         if drag_factor > 0.0:
-            # cross-flow drag on the segment's normal relative velocity, half at each end
-            r0 = 0.5 * (pv[s, 0] + pv[s + 1, 0]) - wind[0]
-            r1 = 0.5 * (pv[s, 1] + pv[s + 1, 1]) - wind[1]
-            r2 = 0.5 * (pv[s, 2] + pv[s + 1, 2]) - wind[2]
-            along = r0 * t0 + r1 * t1 + r2 * t2
-            n0, n1, n2 = r0 - along * t0, r1 - along * t1, r2 - along * t2
-            speed = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-            f = -0.5 * drag_factor * speed
-            forces[s, 0] += f * n0
-            forces[s, 1] += f * n1
-            forces[s, 2] += f * n2
-            forces[s + 1, 0] += f * n0
-            forces[s + 1, 1] += f * n1
-            forces[s + 1, 2] += f * n2
+            segment_drag(pv, s, t0, t1, t2, wind, drag_factor, forces)
 
 
 @njit(cache=True, fastmath=False)
@@ -224,19 +230,7 @@ def line_geometry_and_drag(px, pv, wind, l0, drag_factor, forces, tangents, stre
         tangents[s, 1] = t1
         tangents[s, 2] = t2
         if drag_factor > 0.0:
-            r0 = 0.5 * (pv[s, 0] + pv[s + 1, 0]) - wind[0]
-            r1 = 0.5 * (pv[s, 1] + pv[s + 1, 1]) - wind[1]
-            r2 = 0.5 * (pv[s, 2] + pv[s + 1, 2]) - wind[2]
-            along = r0 * t0 + r1 * t1 + r2 * t2
-            n0, n1, n2 = r0 - along * t0, r1 - along * t1, r2 - along * t2
-            speed = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-            f = -0.5 * drag_factor * speed
-            forces[s, 0] += f * n0
-            forces[s, 1] += f * n1
-            forces[s, 2] += f * n2
-            forces[s + 1, 0] += f * n0
-            forces[s + 1, 1] += f * n1
-            forces[s + 1, 2] += f * n2
+            segment_drag(pv, s, t0, t1, t2, wind, drag_factor, forces)
 
 
 @njit(cache=True)
