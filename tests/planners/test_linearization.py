@@ -22,15 +22,18 @@ SLOW = settings(max_examples=40, deadline=None)
 EPS = np.finfo(float).eps
 
 
-def check_linearization(model, q, s, u, rtol=1e-6):
+def check_linearization(model, q, s, u, rtol=1e-6, rel_step=None):
     """Compare (A, B) with the central-difference twin, block by block.
 
     Blocks are [q, s] rows x [q, s, u] columns. Each block must agree to rtol of its own
     size, plus the round-off floor of the differencing, 100 eps max|output| / step.
+    rel_step: the twin's relative step (None: its default).
     """
     q, s, u = (np.asarray(a, dtype=float) for a in (q, s, u))
     A, B = model.linearize(q, s, u)
     twin = NumDiffDiscretization(model)
+    if rel_step is not None:
+        twin.rel_step = rel_step
     A_fd, B_fd = twin.linearize(q, s, u)
     J, J_fd = np.hstack([A, B]), np.hstack([A_fd, B_fd])
     nq = q.size
@@ -108,7 +111,12 @@ def test_slung_vi_newton_linearization(point, dt, alpha):
         vi.step(q, p, u)
     except IntegrationError:
         assume(False)
-    check_linearization(vi, q, p, u, rtol=1e-5)
+    # The Newton solve's round-off is amplified by the constrained system's conditioning at
+    # small dt, and central differences divide it by the step: at the load hanging at rest,
+    # dt = 0.01, alpha = 0, the p-p block differs by 7e-8 / 1e-6 / 6e-6 / 1.7e-5 at relative
+    # steps 1e-4 / 1e-5 / 1e-6 / 1e-7, while Newton's linearization equals the closed form's
+    # to 1e-16. A step of 1e-5 keeps that noise and the O(step^2) truncation under 1e-5.
+    check_linearization(vi, q, p, u, rtol=1e-5, rel_step=1e-5)
 
 
 @FAST
