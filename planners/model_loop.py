@@ -35,7 +35,7 @@ class TrackerGains:
 
     natural_frequency: float = 0.7  # wn [rad/s]; E: position loop typical of this class
     damping: float = 0.7  # zeta [-]; E: as above
-    rate: float = 100.0  # [Hz]; the flight controller's rate (DESIGN.md)
+    rate: float = 100.0  # [Hz]; the flight controller's rate (FlightControllerParams.rate)
 
     def __post_init__(self) -> None:
         positive("natural_frequency", self.natural_frequency)

@@ -1,7 +1,7 @@
 """The slung-load world and benchmark: simulator, sensing, Gymnasium environment, evaluation.
 
 Never imports `planners` or `agents`; controllers are found through the entry-point group
-`slung_env.controllers` (see DESIGN.md).
+`slung_env.controllers` (pyproject.toml; the README's Tour has the layering).
 """
 
 from gymnasium.envs.registration import register

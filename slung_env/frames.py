@@ -1,4 +1,4 @@
-"""Frames: NED inertial, FRD body; unit quaternions scalar first (DESIGN.md conventions)."""
+"""Frames: NED inertial, FRD body; unit quaternions scalar first (the README's Conventions)."""
 
 from __future__ import annotations
 

@@ -390,10 +390,9 @@ class SlungLoadVectorEnv(VectorEnv):
                 infos[key] = self._merge(infos[key], value)
             elif key.startswith("_"):
                 infos[key] = infos[key] | value
-            else:
-                mask = step[f"_{key}"] if f"_{key}" in step else None
-                target = infos[key]
-                target[mask] = value[mask]
+            else:  # every value has its mask
+                mask = step[f"_{key}"]
+                infos[key][mask] = value[mask]
         return infos
 
     def _env_info(self, i: int, failures: np.ndarray) -> dict[str, Any]:

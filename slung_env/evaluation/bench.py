@@ -3,12 +3,12 @@
 A benchmark is a function registered in the entry-point group `slung_env.benchmarks`
 (pyproject.toml), called as `fn(quick=quick, progress=progress)`, that measures its cases side
 by side in one process and returns one `BenchmarkTable`: already formatted cells, at least one
-column a ratio to a baseline measured in the same run (DESIGN.md: speed is reported as ratios,
-never asserted). `quick=True` takes a few repeats and short runs (seconds each); the full run
-is what the README quotes.
+column a ratio to a baseline measured in the same run (speed is reported as ratios, never
+asserted in a test). `quick=True` takes a few repeats and short runs (seconds each); the full
+run is what the README quotes.
 
 The benchmarks live in `planners` and `slung_env`; this module finds them by entry point only
-and never imports `planners` or `agents` (DESIGN.md layering).
+and never imports `planners` or `agents` (the layering of the README's Tour).
 
     tables = run_benchmarks(["world", "env"], quick=True, progress=False)
     print("\\n\\n".join(t.to_markdown() for t in tables))

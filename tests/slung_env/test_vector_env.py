@@ -122,9 +122,12 @@ def test_make_vec_finds_the_native_batch_for_every_registered_id():
         obs, _ = envs.reset(seed=0)
         assert envs.observation_space.contains(obs)
         assert envs.single_observation_space == SlungLoadEnv().observation_space
-        obs, *_ = envs.step(envs.action_space.sample() * 0 + _policy(obs, np.random.default_rng(0)))
+        obs, *_ = envs.step(_policy(obs, np.random.default_rng(0)))
         assert envs.observation_space.contains(obs)
-        assert envs.max_episode_steps == gym.spec(env_id).max_episode_steps
+        # the spec has no fixed count: the batch truncates at the maneuver's end itself
+        # (test_env.py::test_the_native_batch_of_a_registered_id_truncates_at_the_maneuvers_end)
+        assert envs.max_episode_steps is None
+        assert set(envs._state.episode_length) == {envs.envs[0].task.episode_length}
 
 
 def test_a_broken_env_terminates_alone_with_its_failure():
