@@ -12,6 +12,7 @@ from __future__ import annotations
 import gc
 import os
 import time
+import tracemalloc
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,6 +91,13 @@ def memory_figures(
     """MB added by one env of `observation_mode` (after a reset), and the growth over
     `long_steps` steps after `warm_steps` (random commands, resetting at an episode's end).
 
+    Two growths, each over its own `long_steps`: `growth_mb`, the resident set's (everything,
+    native allocations included, but it moves in malloc's chunks); then `traced_growth_mb`,
+    the change of the Python and numpy memory held from the run's half to its end
+    (`tracemalloc`: exact, but blind to native allocations; it slows the run about 15x).
+    Both halves hold the current episode's objects (a camera env's renderer is 6 MB), so
+    only what accumulates counts.
+
     A first env of the mode is made and stepped (and kept) before the base is read, so that
     the one-off costs (numba loading its compiled functions, the modules' first allocations)
     are not charged to the env measured. The resident set is the whole process's: run it in
@@ -109,8 +117,23 @@ def memory_figures(
     random_steps(env, long_steps, rng)
     gc.collect()
     growth = resident_megabytes() - before
+    tracemalloc.start()  # after the resident set's window: its own records take memory
+    try:
+        random_steps(env, long_steps // 2, rng)  # resets made the current episode's objects
+        gc.collect()
+        halfway, _ = tracemalloc.get_traced_memory()
+        random_steps(env, long_steps - long_steps // 2, rng)
+        gc.collect()
+        traced = tracemalloc.get_traced_memory()[0] - halfway
+    finally:
+        tracemalloc.stop()
     del warm
-    return {"one_env_mb": one_env, "growth_mb": growth, "steps": float(long_steps)}
+    return {
+        "one_env_mb": one_env,
+        "growth_mb": growth,
+        "traced_growth_mb": traced / 1e6,
+        "steps": float(long_steps),
+    }
 
 
 def env_table(quick: bool = False, progress: bool = True) -> BenchmarkTable:

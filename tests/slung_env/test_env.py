@@ -505,30 +505,35 @@ def test_a_world_too_fine_to_step_is_refused_when_the_env_is_built():
 
 
 MEMORY_STEPS = 3000  # random-command steps (three 90 s hover episodes and their resets)
-# RSS moves in malloc's chunks, not per object: its heap grows and trims by 128 kB and more,
-# hence 0.5 MB for the synthetic env. The camera env allocates and frees frame-sized arrays
-# (a 1360 x 1024 channel is 1.4 MB) every frame, which malloc keeps or gives back: 1.4 MB.
-# A history kept per step would show: 300 B per tick is 9 MB over MEMORY_STEPS.
-MEMORY_NOISE_MB = {"synthetic": 0.5, "camera": 1.4}
+# Python and numpy memory held, change over the second half of MEMORY_STEPS (tracemalloc,
+# exact): measured 0.012 MB in both modes (bounded caches; both halves hold the current
+# episode's objects).
+# A history kept per step would show: 300 B per tick is 4.5 MB over 1500 steps.
+TRACED_GROWTH_MB = 0.5
+# The resident set moves in malloc's chunks, not per object: its heap grows and trims by
+# 128 kB and more, hence 0.5 MB for the synthetic env. The camera env allocates and frees
+# frame-sized arrays (a 1360 x 1024 channel is 1.4 MB) at every one of its 2250 frames, which
+# malloc keeps or gives back in arenas: -5.6 to +12.7 MB measured over MEMORY_STEPS. 16 MB
+# still catches a native leak of 7 kB per frame (a leaked frame would be 3 GB).
+MEMORY_NOISE_MB = {"synthetic": 0.5, "camera": 16.0}
+ONE_ENV_NOISE_MB = {"synthetic": 0.5, "camera": 1.4}
 
 
 @pytest.mark.parametrize(
     ("mode", "one_env_mb"),
     [
         ("synthetic", 0.1),  # README 0.1 MB; measured 0.00-0.03 MB
-        # README 8.4 MB; measured 9.8, 9.8 and 8.6 MB (warm-up 300, 1000, 1000 steps)
+        # README 9 MB; measured 9.8, 9.8, 9.8 and 8.6 MB
         pytest.param("camera", 9.2, marks=pytest.mark.slow),
     ],
 )
 def test_memory_figures_one_env_and_flat_over_long_episodes(mode, one_env_mb):
-    # README: a synthetic env adds 0.1 MB and a camera env 8.4 MB (its renderer), flat over
+    # README: a synthetic env adds 0.1 MB and a camera env 9 MB (its renderer), flat over
     # long episodes. `env_bench.memory_figures`, with a shorter run than its 20,000 steps.
     # The first episodes make one-off allocations (0.5 MB: after a 300-step warm-up the
     # synthetic env grew 0.52 MB over 3000 steps and 0.55 MB over 12,000), so the warm-up
-    # is two episodes. Measured growth over the 3000 steps then: synthetic 0.008 MB; camera
-    # (300-step warm-up) 0.79 and 0.59 MB, 0.42 MB over 6000: malloc's noise, not a leak.
-    # In a fresh process: the resident set is the process's, and the garbage of the tests
-    # before (their envs) freed meanwhile once made it shrink by 18 MB.
+    # is two episodes. In a fresh process: the resident set is the process's, and the
+    # garbage of the tests before (their envs) freed meanwhile once made it shrink by 18 MB.
     import json
     import subprocess
     import sys
@@ -537,10 +542,10 @@ def test_memory_figures_one_env_and_flat_over_long_episodes(mode, one_env_mb):
         "import json; from slung_env.env_bench import memory_figures; print(json.dumps("
         f"memory_figures(long_steps={MEMORY_STEPS}, observation_mode={mode!r}, warm_steps=2000)))"
     )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr
     figures = json.loads(done.stdout.strip().splitlines()[-1])
-    noise = MEMORY_NOISE_MB[mode]
     assert figures["steps"] == MEMORY_STEPS
-    assert abs(figures["growth_mb"]) < noise, figures
-    assert figures["one_env_mb"] == pytest.approx(one_env_mb, abs=noise), figures
+    assert abs(figures["traced_growth_mb"]) < TRACED_GROWTH_MB, figures
+    assert abs(figures["growth_mb"]) < MEMORY_NOISE_MB[mode], figures
+    assert figures["one_env_mb"] == pytest.approx(one_env_mb, abs=ONE_ENV_NOISE_MB[mode]), figures
