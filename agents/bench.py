@@ -37,10 +37,12 @@ def training_seconds(backend: str, num_envs: int, steps: int) -> float:
         eval_every=10 * steps,
         checkpoint_every=10 * steps,
         eval_episodes=1,
+        batch_size=256,  # the minibatch and epochs this benchmark has always measured
+        n_epochs=10,
     )
     with tempfile.TemporaryDirectory() as run:
         t0 = time.perf_counter()
-        train(config, Path(run), progress=False)
+        train(config, Path(run), progress=False, evaluations_on=False)
         return time.perf_counter() - t0
 
 

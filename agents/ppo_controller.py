@@ -1,12 +1,17 @@
 """PPOController: a trained policy driven through the Controller contract (entry point `ppo`).
 
-The policy sees what it saw in training (`slung_env.wrappers.learner_env`): the observation
-with positions relative to the load reference, flattened, normalized with the run's
-VecNormalize statistics; its action, a normalized offset of the vehicle reference, becomes the
-9-number command through the same function the training wrapper uses (`offset_command`).
+The policy sees what it saw in training (`slung_env.wrappers.learner_env`): the learner
+observation (positions relative to the load reference, the 12 s reference preview, its own
+previous action), flattened, normalized with the run's VecNormalize statistics; its action, a
+normalized offset on the base command that the run's config.json names (`action_base`: the
+`damping` law or the reference) with its `action_scale`, becomes the 9-number command through
+the same function the training wrapper uses (`offset_command`). The algorithm (PPO or SAC) is
+read from config.json too; a policy trained on normalized observations whose
+vecnormalize.pkl is missing is refused, naming the file.
 
 By default it loads the policy shipped in `agents/policies/ppo/` (model.zip,
-vecnormalize.pkl, config.json); `PPOController(policy_dir)` loads another run directory.
+vecnormalize.pkl, config.json); `PPOController(policy_dir)` loads another run directory, or
+its best/ (the early-stopping model; config.json is then the run's).
 
 Security: a policy directory is trusted code. vecnormalize.pkl is a pickle and
 stable-baselines3's model.zip holds pickled objects; loading either can run arbitrary code.
@@ -17,7 +22,6 @@ from __future__ import annotations
 
 import json
 import pickle
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -25,23 +29,47 @@ import numpy as np
 from gymnasium import spaces
 
 from slung_env.controllers import ControllerBase
+from slung_env.damping import load_gains
 from slung_env.env import SlungLoadEnv
 from slung_env.maneuvers import Task
 from slung_env.wrappers import (
+    LearnerObservation,
     ReferenceOffsetAction,
-    RelativeObservation,
+    damping_gains,
+    learner_observation,
     offset_command,
-    relative_observation,
 )
 
 SHIPPED_POLICY = Path(__file__).parent / "policies" / "ppo"
 TRUSTED = "(a policy directory is trusted code: its files are unpickled; load only your own)"
+ALGORITHMS = ("ppo", "sac")
 
 
 def learner_spaces() -> tuple[spaces.Dict, spaces.Box]:
     """The learner's observation Dict (before flattening) and action Box."""
-    env = RelativeObservation(ReferenceOffsetAction(SlungLoadEnv("hover", observation_mode="true")))
+    env = LearnerObservation(ReferenceOffsetAction(SlungLoadEnv("hover", observation_mode="true")))
     return env.observation_space, env.action_space
+
+
+def read_run_config(policy_dir: Path) -> dict[str, Any]:
+    """config.json of a `slung-train` run directory (for a run's best/, the run's), checked
+    for what acting needs."""
+    path = policy_dir / "config.json"
+    if not path.exists() and policy_dir.name == "best":
+        path = policy_dir.parent / "config.json"
+    try:
+        config = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise FileNotFoundError(
+            f"policy: {path} does not exist: the run's settings (algorithm, action, "
+            f"normalization) are unknown {TRUSTED}"
+        ) from None
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise ValueError(f"policy: {path} is not a readable run config ({err})") from None
+    if not isinstance(config, dict) or config.get("algorithm") not in ALGORITHMS:
+        got = config.get("algorithm") if isinstance(config, dict) else config
+        raise ValueError(f"policy: {path}: algorithm must be one of {ALGORITHMS}, got {got!r}")
+    return config
 
 
 class PPOController(ControllerBase):
@@ -53,7 +81,9 @@ class PPOController(ControllerBase):
     Parameters
     ----------
     policy_dir : path or None
-        A `slung-train` run directory (default: the shipped policy).
+        A `slung-train` run directory (default: the shipped policy): model.zip, config.json
+        (the algorithm, the action's base and scale, whether observations were normalized)
+        and vecnormalize.pkl when they were.
     deterministic : bool
         Use the policy's mean action (default) rather than sampling.
     """
@@ -71,13 +101,14 @@ class PPOController(ControllerBase):
                 f"policy: {model_path} does not exist (train one with "
                 f"slung-train or pass a run directory) {TRUSTED}"
             )
+        self.config = read_run_config(self.policy_dir)
+        algorithm = {"ppo": PPO, "sac": SAC}[self.config["algorithm"]]
         try:
-            with zipfile.ZipFile(model_path) as archive:
-                algorithm = SAC if b"SAC" in archive.read("data")[:4000] else PPO
             self.model = algorithm.load(str(model_path), device="cpu")
         except Exception as err:
             raise ValueError(
-                f"policy: {model_path} is not a readable policy ({err}) {TRUSTED}"
+                f"policy: {model_path} is not a readable {self.config['algorithm'].upper()} "
+                f"policy ({err}) {TRUSTED}"
             ) from err
         self._dict_space, action_space = learner_spaces()
         expected = spaces.flatdim(self._dict_space)
@@ -94,13 +125,23 @@ class PPOController(ControllerBase):
             )
         self.normalizer = None
         stats = self.policy_dir / "vecnormalize.pkl"
-        if stats.is_file():
+        if self.config.get("normalize", False):
+            if not stats.is_file():
+                raise FileNotFoundError(
+                    f"policy: {stats} does not exist, but {self.policy_dir / 'config.json'} "
+                    "says the policy was trained on normalized observations (normalize: "
+                    "true): without its statistics it would act on unscaled inputs"
+                )
             try:
                 with open(stats, "rb") as f:
                     self.normalizer = pickle.load(f)
             except Exception as err:
                 raise ValueError(f"policy: {stats} is not readable ({err}) {TRUSTED}") from err
+        base = self.config.get("action_base", "reference")
+        self.damping = damping_gains(load_gains() if base == "damping" else None)
+        self.scale = float(self.config.get("action_scale", 5.0))
         self.deterministic = bool(deterministic)
+        self._previous = np.zeros(3)
 
     def describe(self) -> dict[str, Any]:
         """What `slung-eval report` shows about this policy: its training configuration and
@@ -121,12 +162,14 @@ class PPOController(ControllerBase):
         return info
 
     def _reset_impl(self, task: Task, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
-        pass
+        self._previous = np.zeros(3)
 
     def _act_impl(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> np.ndarray:
-        flat = spaces.flatten(self._dict_space, relative_observation(obs, self.task))
-        x = flat.astype(np.float32)[None, :]
+        learner = learner_observation(obs, self.task, self._previous)
+        x = spaces.flatten(self._dict_space, learner).astype(np.float32)[None, :]
         if self.normalizer is not None:
             x = self.normalizer.normalize_obs(x)
         action, _ = self.model.predict(x, deterministic=self.deterministic)
-        return offset_command(obs, self.task, np.asarray(action[0], dtype=np.float64))
+        a = np.asarray(action[0], dtype=np.float64)
+        self._previous = np.clip(a, -1.0, 1.0)
+        return offset_command(obs, self.task, a, self.scale, self.damping)

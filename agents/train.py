@@ -1,32 +1,42 @@
 """slung-train: PPO (or SAC) on the slung-load env, with evaluation, checkpoints and resume.
 
-The agent sees what `slung_env.wrappers.learner_env` gives: a normalized 3-D offset of the
-vehicle's reference position (a = 0 is the reference follower) and the flat observation with
-positions relative to the load reference (VecNormalize scales both the observation and the
-reward). The reward is the env's: minus the paper's eq. 67 cost on the true state, the
-objective the planners minimize.
+The agent sees what `slung_env.wrappers.learner_env` gives: the flat learner observation
+(positions relative to the load reference, the reference's 12 s preview, the previous action;
+VecNormalize scales it and the reward) and acts by a normalized 3-D offset of a base command's
+position, the tuned `damping` law by default (`action_base="damping"`: the agent learns a
+residual on it; a = 0 is the law) or the reference follower (`"reference"`). The reward is the
+env's: minus the paper's eq. 67 cost on the true state, the objective the planners minimize.
 
-The `--num-envs` N training envs run in this one process as one batch, `make_training_env`:
-the native `slung_env.vector_env.SlungLoadVectorEnv` (one compiled call steps all N;
-`vector_backend="native"`, the default) or
-a gymnasium SyncVectorEnv of N single envs (`vector_backend="sync"`), both in SAME_STEP
-autoreset mode under `learner_vector_env`, handed to stable-baselines3 through
-`agents.vec_env.GymnasiumVecEnv` (+ VecMonitor, VecNormalize).
+The `--num-envs` N training envs (64 by default) run in this one process as one batch,
+`make_training_env`: the native `slung_env.vector_env.SlungLoadVectorEnv` (one compiled call
+steps all N; `vector_backend="native"`, the default) or a gymnasium SyncVectorEnv of N single
+envs (`vector_backend="sync"`), both in SAME_STEP autoreset mode under `learner_vector_env`,
+handed to stable-baselines3 through `agents.vec_env.GymnasiumVecEnv` (+ VecMonitor,
+VecNormalize).
+
+Settings: every TrainConfig field; the hyperparameters (`HYPERPARAMETERS`: learning rate,
+gamma, GAE lambda, rollout, minibatch, epochs, clip range, entropy, gradient norm, network,
+initial std, action scale) as flags, or all fields from a JSON file (`--config`, e.g. the
+`best.json` of `slung-tune-ppo`), flags overriding the file.
 
 Every `checkpoint_every` steps the model and the normalization statistics are saved; a run
 restarted with the same `--out` resumes from the last checkpoint and keeps its step count
 (only `--timesteps` and `--vector-backend` may change: another setting is refused, naming the
 keys with both values, and so is a checkpoint whose config.json is gone). A run stopped before
-its first checkpoint starts again from step 0, and says so. Evaluation on held-out seeds
-(10_000 + i, single envs) every `eval_every` steps gives the learning curve; on resume the
-evaluations after the checkpoint are dropped and redone, so each step appears once. The run
-directory holds config.json, model.zip, vecnormalize.pkl, evaluations.json and
-learning_curve.png, each written atomically (temporary file, fsync, rename).
+its first checkpoint starts again from step 0, and says so. Evaluation at step 0, every
+`eval_every` steps and of the final model: the mean eq. 67 cost per maneuver on
+`eval_episodes` seeds each (10_000 + i: never training episodes; nominal conditions; one batch
+per maneuver), the learning curve; the model with the lowest mean so far is kept in `best/`
+(early stopping on these validation seeds; the report's held-out seeds 1000-1009 are others).
+On resume the evaluations after the checkpoint are dropped and redone, so each step appears
+once. The run directory holds config.json, model.zip, vecnormalize.pkl, evaluations.json,
+learning_curve.png and best/ (model.zip, vecnormalize.pkl, best.json), each file written
+atomically (temporary file, fsync, rename).
 
 Resuming loads checkpoint/model.zip and vecnormalize.pkl, which are pickles: loading them can
 run arbitrary code, so resume only run directories you trust.
 
-    slung-train --out runs/ppo --timesteps 400000 --num-envs 8
+    slung-train --out runs/ppo --timesteps 1000000
 """
 
 from __future__ import annotations
@@ -43,15 +53,19 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 from tqdm import tqdm
 
+from slung_env.damping import load_gains
 from slung_env.env import DomainRandomization, SlungLoadEnv
+from slung_env.evaluation.figures import plot_learning_curve
 from slung_env.evaluation.store import atomic_write_text
 from slung_env.maneuvers import MANEUVER_NAMES
 from slung_env.vector_env import SlungLoadVectorEnv
-from slung_env.wrappers import learner_env, learner_vector_env
+from slung_env.wrappers import OFFSET_SCALE, learner_env, learner_vector_env
 
 Algorithm = Literal["ppo", "sac"]
 VectorBackend = Literal["native", "sync"]
 VECTOR_BACKENDS = ("native", "sync")
+ActionBase = Literal["damping", "reference"]
+ACTION_BASES = ("damping", "reference")
 EVAL_SEED_OFFSET = 10_000  # held-out seeds: never used for training episodes
 RESUMABLE_CHANGES = ("timesteps", "vector_backend")  # what a resumed run may change
 
@@ -63,21 +77,29 @@ class TrainConfig:
     algorithm: Algorithm = "ppo"
     maneuvers: tuple[str, ...] = ("hover", "waypoint", "circle")  # a mix, one per reset
     observation_mode: str = "synthetic"  # the fast mode of the same pipeline
-    num_envs: int = 2  # training envs, stepped as one batch in this process
+    num_envs: int = 64  # training envs, stepped as one batch in this process
     vector_backend: VectorBackend = "native"  # the batch: native SlungLoadVectorEnv, or "sync"
-    timesteps: int = 400_000
+    timesteps: int = 10_000_000
     seed: int = 0
     domain_randomization: bool = True
     normalize: bool = True
-    eval_every: int = 20_000  # [steps]
-    eval_episodes: int = 3
-    checkpoint_every: int = 20_000  # [steps]
+    # the action's base (`slung_env.wrappers`): "damping", the tuned damping law (the agent
+    # learns a residual on it), or "reference", the reference follower
+    action_base: ActionBase = "damping"
+    action_scale: float = OFFSET_SCALE  # [m] offset per unit action
+    eval_every: int = 500_000  # [steps]
+    eval_episodes: int = 6  # held-out seeds, one batch, the maneuvers in turn
+    checkpoint_every: int = 500_000  # [steps]
     tensorboard: bool = False  # needs `pip install tensorboard`
     learning_rate: float = 3e-4
-    n_steps: int = 1024  # per env per PPO update
-    batch_size: int = 256
+    n_steps: int = 256  # per env per PPO update
+    batch_size: int = 4096
+    n_epochs: int = 5
     gamma: float = 0.99  # 10 s horizon at 0.1 s steps, about a swing period
     gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    max_grad_norm: float = 0.5
     net_arch: tuple[int, ...] = (128, 128)
     # initial log std of the Gaussian policy: std 0.37 of the [-1, 1] action (about 1.8 m of
     # commanded offset); the default std 1 made the first 80k steps get worse (README)
@@ -90,20 +112,53 @@ class TrainConfig:
             raise ValueError(
                 f"vector_backend: must be one of {VECTOR_BACKENDS}, got {self.vector_backend!r}"
             )
+        if self.action_base not in ACTION_BASES:
+            raise ValueError(
+                f"action_base: must be one of {ACTION_BASES}, got {self.action_base!r}"
+            )
         for name in self.maneuvers:
             if name not in MANEUVER_NAMES:
                 raise ValueError(f"maneuvers: unknown {name!r}; known: {MANEUVER_NAMES}")
-        for name in (
-            "num_envs",
-            "timesteps",
-            "eval_every",
-            "eval_episodes",
-            "checkpoint_every",
-            "n_steps",
-            "batch_size",
+        for name in INTEGER_FIELDS:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
+                raise ValueError(f"{name}: must be an integer >= 1, got {value!r}")
+        for name, (low, high) in REAL_RANGES.items():
+            value = getattr(self, name)
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | float)
+                or not (np.isfinite(value) and low <= value <= high)
+            ):
+                raise ValueError(f"{name}: must be a number in [{low}, {high}], got {value!r}")
+        if not self.net_arch or any(
+            isinstance(w, bool) or not isinstance(w, int) or w < 1 for w in self.net_arch
         ):
-            if int(getattr(self, name)) < 1:
-                raise ValueError(f"{name}: must be an integer >= 1, got {getattr(self, name)}")
+            raise ValueError(f"net_arch: must be layer widths >= 1, got {self.net_arch!r}")
+        if self.algorithm == "ppo" and self.batch_size > self.n_steps * self.num_envs:
+            raise ValueError(
+                f"batch_size: must be <= n_steps x num_envs = {self.n_steps * self.num_envs} "
+                f"(the rollout), got {self.batch_size}"
+            )
+
+    @property
+    def damping(self):
+        """The base law's gains (the shipped `damping_gains.json`) or None."""
+        return load_gains() if self.action_base == "damping" else None
+
+
+INTEGER_FIELDS = ("num_envs", "timesteps", "eval_every", "eval_episodes", "checkpoint_every",
+                  "n_steps", "batch_size", "n_epochs")  # fmt: skip
+REAL_RANGES = {  # allowed [low, high] of the real-valued settings
+    "learning_rate": (1e-7, 1.0),
+    "gamma": (0.0, 1.0),
+    "gae_lambda": (0.0, 1.0),
+    "clip_range": (1e-3, 1.0),
+    "ent_coef": (0.0, 1.0),
+    "max_grad_norm": (1e-3, 1e3),
+    "log_std_init": (-10.0, 2.0),
+    "action_scale": (1e-3, 100.0),
+}
 
 
 RANDOMIZATION = DomainRandomization(
@@ -124,7 +179,8 @@ def make_env(config: TrainConfig, evaluation: bool = False):
     """A factory of the single learner env (evaluation runs on these)."""
 
     def factory():
-        return learner_env(SlungLoadEnv(**_env_kwargs(config, evaluation)))
+        env = SlungLoadEnv(**_env_kwargs(config, evaluation))
+        return learner_env(env, config.action_scale, config.damping)
 
     return factory
 
@@ -138,14 +194,60 @@ def make_training_env(config: TrainConfig) -> VectorEnv:
     SyncVectorEnv of N single SlungLoadEnvs, also what "native" means for the camera mode
     (the native batch does not render frames).
     """
-    kwargs = _env_kwargs(config)
-    same_step = AutoresetMode.SAME_STEP
+    return _learner_batch(config, config.num_envs, _env_kwargs(config), AutoresetMode.SAME_STEP)
+
+
+def _learner_batch(config: TrainConfig, n: int, kwargs: dict, mode: AutoresetMode) -> VectorEnv:
     if config.vector_backend == "native" and config.observation_mode != "camera":
-        batch: VectorEnv = SlungLoadVectorEnv(config.num_envs, autoreset_mode=same_step, **kwargs)
+        batch: VectorEnv = SlungLoadVectorEnv(n, autoreset_mode=mode, **kwargs)
     else:
         factory = functools.partial(SlungLoadEnv, **kwargs)
-        batch = SyncVectorEnv([factory] * config.num_envs, autoreset_mode=same_step)
-    return learner_vector_env(batch)
+        batch = SyncVectorEnv([factory] * n, autoreset_mode=mode)
+    return learner_vector_env(batch, config.action_scale, config.damping)
+
+
+def fly_policy(policy, config: TrainConfig, maneuver: str, seeds: int, first_seed: int,
+               **env_kwargs: Any) -> dict[str, np.ndarray]:  # fmt: skip
+    """One episode of `maneuver` per seed first_seed, ..., first_seed + seeds - 1, all in one
+    batch, acting with `policy(obs (N, D) float32) -> actions (N, 3)`.
+
+    env_kwargs override the evaluation env's (`randomization`, `wind`, ...; default nominal).
+    Returns per episode "cost" (N,), eq. 67 on the true state (minus the env's return), and
+    "failed" (N,) bool (terminated before the maneuver's end).
+    """
+    kwargs = {**_env_kwargs(config, evaluation=True), "maneuver": maneuver, **env_kwargs}
+    envs = _learner_batch(config, seeds, kwargs, AutoresetMode.NEXT_STEP)
+    obs, _ = envs.reset(seed=first_seed)
+    cost, failed = np.zeros(seeds), np.zeros(seeds, dtype=bool)
+    done = np.zeros(seeds, dtype=bool)
+    while not done.all():
+        obs, reward, terminated, truncated, _ = envs.step(policy(obs))
+        live = ~done
+        cost[live] -= reward[live]
+        failed |= live & terminated
+        done |= terminated | truncated
+    envs.close()
+    return {"cost": cost, "failed": failed}
+
+
+def model_policy(model, normalizer):
+    """The deterministic policy of an SB3 model with frozen observation normalization."""
+
+    def act(obs: np.ndarray) -> np.ndarray:
+        x = normalizer.normalize_obs(obs) if normalizer is not None else obs
+        return model.predict(x, deterministic=True)[0]
+
+    return act
+
+
+def evaluate(model, normalizer, config: TrainConfig, episodes: int) -> dict[str, float]:
+    """Mean eq. 67 cost per maneuver of the run on `episodes` held-out seeds each
+    (EVAL_SEED_OFFSET + i; deterministic policy, frozen normalization), one batch each."""
+    policy = model_policy(model, normalizer)
+    return {
+        m: float(np.mean(fly_policy(policy, config, m, episodes, EVAL_SEED_OFFSET)["cost"]))
+        for m in config.maneuvers
+    }
 
 
 def _vec_env(config: TrainConfig):
@@ -182,25 +284,14 @@ def _algorithm(config: TrainConfig, env, run: Path):
     return SAC("MlpPolicy", env, batch_size=config.batch_size, **common)
 
 
-def evaluate(model, normalizer, config: TrainConfig, episodes: int) -> float:
-    """Mean episode return on held-out seeds (deterministic policy, frozen normalization)."""
-    returns = []
-    for i in range(episodes):
-        env = make_env(config, evaluation=True)()
-        obs, _ = env.reset(seed=EVAL_SEED_OFFSET + i)
-        total, done = 0.0, False
-        while not done:
-            x = normalizer.normalize_obs(obs[None, :]) if normalizer is not None else obs[None]
-            action, _ = model.predict(x, deterministic=True)
-            obs, reward, terminated, truncated, _ = env.step(action[0])
-            total += reward
-            done = terminated or truncated
-        returns.append(total)
-    return float(np.mean(returns))
+def train(
+    config: TrainConfig, run: Path, progress: bool = True, evaluations_on: bool = True
+) -> Path:
+    """Train (or resume) into `run`; returns the path of the final model.
 
-
-def train(config: TrainConfig, run: Path, progress: bool = True) -> Path:
-    """Train (or resume) into `run`; returns the path of the final model."""
+    evaluations_on=False skips the evaluations at step 0 and of the final model (the periodic
+    ones follow `eval_every`): what `agents.bench` uses to time the training alone.
+    """
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -277,26 +368,35 @@ def train(config: TrainConfig, run: Path, progress: bool = True) -> Path:
                 _save(self.model, checkpoint)
             if steps - self.last_eval >= config.eval_every:
                 self.last_eval = steps
-                normalizer = self.model.get_vec_normalize_env()
-                score = evaluate(self.model, normalizer, config, config.eval_episodes)
-                evaluations[:] = [e for e in evaluations if e["timesteps"] != steps]
-                evaluations.append(
-                    {
-                        "timesteps": steps,
-                        "mean_return": score,
-                        "wall_seconds": time.perf_counter() - self.t0,
-                    }
-                )
-                atomic_write_text(log_path, json.dumps(evaluations, indent=1))
+                record_evaluation(self.model, steps, time.perf_counter() - self.t0)
             return True
 
+    def record_evaluation(model, steps: int, wall: float | None) -> None:
+        costs = evaluate(model, model.get_vec_normalize_env(), config, config.eval_episodes)
+        evaluations[:] = [e for e in evaluations if e["timesteps"] != steps]
+        mean = float(np.mean(list(costs.values())))
+        evaluations.append({"timesteps": steps, "cost": costs, "mean_cost": mean,
+                            "wall_seconds": wall})  # fmt: skip
+        atomic_write_text(log_path, json.dumps(evaluations, indent=1))
+        best_file = run / "best" / "best.json"
+        best = _read_json(best_file)["mean_cost"] if best_file.exists() else np.inf
+        if mean < best:  # early stopping's model: the lowest evaluation cost so far
+            _save(model, run / "best")
+            record = {"timesteps": steps, "mean_cost": mean, "cost": costs}
+            atomic_write_text(best_file, json.dumps(record, indent=1))
+
+    if done == 0 and evaluations_on:  # the initial policy (with the damping base: the law itself)
+        record_evaluation(model, 0, 0.0)
     remaining = config.timesteps - done
     if remaining > 0:
         model.learn(total_timesteps=remaining, callback=Bookkeeping(), reset_num_timesteps=False)
     bar.close()
     _save(model, checkpoint)
     _save(model, run)
-    plot_learning_curve(evaluations, run / "learning_curve.png")
+    final = model.num_timesteps
+    if evaluations_on and not any(e["timesteps"] == final for e in evaluations):  # final model
+        record_evaluation(model, model.num_timesteps, None)
+    plot_learning_curve(evaluations, run / "learning_curve.png", label=config.algorithm)
     env.close()
     return run / "model.zip"
 
@@ -325,19 +425,46 @@ def _config_json(config: TrainConfig) -> dict:
     return json.loads(json.dumps(asdict(config)))
 
 
-def plot_learning_curve(evaluations: list[dict], path: Path) -> None:
-    from slung_env.plotting import pyplot, save_figure
+HYPERPARAMETERS = (  # (TrainConfig field, type, help): CLI flags and config-file keys
+    ("learning_rate", float, "Adam learning rate"),
+    ("gamma", float, "discount per 0.1 s step"),
+    ("gae_lambda", float, "GAE lambda (PPO)"),
+    ("n_steps", int, "steps per env per PPO update"),
+    ("batch_size", int, "minibatch size"),
+    ("n_epochs", int, "PPO epochs per update"),
+    ("clip_range", float, "PPO clip range"),
+    ("ent_coef", float, "entropy coefficient"),
+    ("max_grad_norm", float, "gradient clipping norm"),
+    ("net_arch", int, "hidden layer widths, e.g. --net-arch 128 128"),
+    ("log_std_init", float, "initial log std of the Gaussian policy (PPO)"),
+    ("action_scale", float, "offset per unit action [m]"),
+)
 
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(6, 4))
-    if evaluations:
-        steps = [e["timesteps"] for e in evaluations]
-        ax.plot(steps, [e["mean_return"] for e in evaluations], "o-")
-    ax.set_xlabel("environment steps")
-    ax.set_ylabel("mean return on held-out seeds (= -eq. 67 cost)")
-    ax.set_title("PPO learning curve")
-    ax.grid(alpha=0.3)
-    save_figure(fig, path, dpi=110)
+
+def _config_file(path: Path) -> dict[str, Any]:
+    """The TrainConfig fields of a JSON file (an object of field: value), checked by name."""
+    try:
+        fields = _read_json(path)
+    except OSError as err:
+        raise ValueError(f"config: {path} cannot be read ({err.strerror})") from None
+    if not isinstance(fields, dict):
+        raise ValueError(f"config: {path} must hold a JSON object of TrainConfig fields")
+    known = set(TrainConfig.__dataclass_fields__)
+    unknown = sorted(set(fields) - known)
+    if unknown:
+        raise ValueError(f"config: {path}: unknown field {unknown[0]!r}; known: {sorted(known)}")
+    return fields
+
+
+def _given(argv: list[str] | None, field: str) -> bool:
+    """Whether the command line names the flag of `field` (it then overrides --config)."""
+    import sys
+
+    words = sys.argv[1:] if argv is None else argv
+    flag = {"domain_randomization": "--no-randomization", "normalize": "--no-normalize"}.get(
+        field, "--" + field.replace("_", "-")
+    )
+    return any(w == flag or w.startswith(flag + "=") for w in words)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -374,28 +501,46 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--eval-every", type=int, default=defaults.eval_every)
     parser.add_argument("--eval-episodes", type=int, default=defaults.eval_episodes)
     parser.add_argument("--checkpoint-every", type=int, default=defaults.checkpoint_every)
-    parser.add_argument("--n-steps", type=int, default=defaults.n_steps)
+    parser.add_argument(
+        "--action-base",
+        choices=ACTION_BASES,
+        default=defaults.action_base,
+        help="what the action offsets: the damping law (a residual) or the reference",
+    )
     parser.add_argument("--tensorboard", action="store_true")
+    for name, kind, help_ in HYPERPARAMETERS:
+        parser.add_argument(
+            "--" + name.replace("_", "-"), type=kind, default=None, help=f"{help_} "
+            f"(default {getattr(defaults, name)})", nargs="+" if name == "net_arch" else None,
+        )  # fmt: skip
+    parser.add_argument(
+        "--config",
+        type=Path,
+        help="a JSON file of TrainConfig fields (flags given on the command line override it)",
+    )
     args = parser.parse_args(argv)
     try:
-        config = TrainConfig(
-            algorithm=args.algorithm,
-            maneuvers=tuple(args.maneuvers),
-            observation_mode=args.observation_mode,
-            num_envs=args.num_envs,
-            vector_backend=args.vector_backend,
-            timesteps=args.timesteps,
-            seed=args.seed,
-            domain_randomization=not args.no_randomization,
-            normalize=not args.no_normalize,
-            eval_every=args.eval_every,
-            eval_episodes=args.eval_episodes,
-            checkpoint_every=args.checkpoint_every,
-            n_steps=args.n_steps,
-            tensorboard=args.tensorboard,
-            batch_size=min(defaults.batch_size, args.n_steps * args.num_envs),
-        )
-    except ValueError as err:
+        fields = _config_file(args.config) if args.config is not None else {}
+        given = {
+            "algorithm": args.algorithm, "maneuvers": tuple(args.maneuvers),
+            "observation_mode": args.observation_mode, "num_envs": args.num_envs,
+            "vector_backend": args.vector_backend, "timesteps": args.timesteps,
+            "seed": args.seed, "domain_randomization": not args.no_randomization,
+            "normalize": not args.no_normalize, "eval_every": args.eval_every,
+            "eval_episodes": args.eval_episodes, "checkpoint_every": args.checkpoint_every,
+            "tensorboard": args.tensorboard, "action_base": args.action_base,
+        }  # fmt: skip
+        explicit = {k: v for k, v in given.items() if _given(argv, k)}
+        tuned = {n: getattr(args, n) for n, _, _ in HYPERPARAMETERS if getattr(args, n) is not None}
+        merged = {**given, **fields, **explicit, **tuned}
+        if "net_arch" in merged:
+            merged["net_arch"] = tuple(merged["net_arch"])
+        merged["maneuvers"] = tuple(merged["maneuvers"])
+        if "batch_size" not in {**fields, **tuned}:  # the default, within a small rollout
+            rollout = merged.get("n_steps", TrainConfig.n_steps) * merged["num_envs"]
+            merged["batch_size"] = min(TrainConfig.batch_size, rollout)
+        config = TrainConfig(**merged)
+    except (ValueError, TypeError) as err:
         parser.error(str(err))
     t0 = time.perf_counter()
     path = train(config, args.out)

@@ -54,13 +54,12 @@ from slung_env.evaluation.store import atomic_write_text
 from slung_env.maneuvers import ReferenceSample, Task
 from slung_env.observation import LOAD_POSITION, LOAD_VELOCITY, TIME
 from slung_env.units import FT
-from slung_env.wrappers import OFFSET_SCALE
 
-# [m] the learner's offset bound (wrappers.OFFSET_SCALE), so the law lives in the learner's
-# action space; the flight controller's position loop (0.5 1/s x error, capped at max_speed
-# 5 m/s) then asks at most 2.5 m/s for the offset, half its cap, leaving the rest for the
-# vehicle's own tracking error
-OFFSET_BOUND = OFFSET_SCALE
+# [m] the learner's offset scale too (`slung_env.wrappers.OFFSET_SCALE` is this), so the law
+# lives in the learner's action space; the flight controller's position loop (0.5 1/s x error,
+# capped at max_speed 5 m/s) then asks at most 2.5 m/s for the offset, half its cap, leaving
+# the rest for the vehicle's own tracking error
+OFFSET_BOUND = 5.0
 # [m/s] the fastest maneuver reference is 10 ft/s = 3.05 m/s (Sec. 7); 3.05 + 1.5 < 5 m/s,
 # the flight controller's max_speed, so the commanded velocity is never saturated by the env
 VELOCITY_OFFSET_BOUND = 1.5

@@ -730,7 +730,7 @@ def make_maneuver(name: str, **overrides: Any) -> Maneuver:
 
 @dataclass(frozen=True, eq=False)
 class Task(_ValueEquality):
-    """What a controller may know before it starts (DESIGN.md, "Contracts"); not the kicks.
+    """What a controller may know before it starts (docs/design.md#task); not the kicks.
 
     Parameters
     ----------

@@ -1,4 +1,4 @@
-"""Names and layouts of what controllers read and write (DESIGN.md, "Contracts").
+"""Names and layouts of what controllers read and write (docs/design.md#contracts).
 
 The environment's observation is a dict; these are the entries every controller may rely on
 (all float64 unless the environment documents otherwise). The truth never appears here.

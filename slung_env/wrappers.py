@@ -1,17 +1,21 @@
 """Wrappers for learners: a normalized low-dimensional action and a flat float32 observation.
 
-`ReferenceOffsetAction`: the agent's action a in [-1, 1]^3 shifts the vehicle's reference
-position by `scale` a: the command is [p_ref + scale a, v_ref, a_ref] of the maneuver's
-vehicle reference now. With a = 0 the agent is the reference follower (Sec. 7.1) and the
-flight controller's position loop keeps it stable; the agent learns the corrections that damp
-the swing. scale [m] defaults to 5 m (E: a third of the line's length, enough to lead a swing
-of several metres without asking the flight controller for more than its limits).
+`ReferenceOffsetAction`: the agent's action a in [-1, 1]^3 shifts a base command's position by
+`scale` a. The base is the maneuver's vehicle reference now, [p_ref, v_ref, a_ref] (with a = 0
+the agent is the reference follower, Sec. 7.1, and the flight controller's position loop keeps
+it stable), or, with `damping` gains, the `damping` law's command (a = 0 is that law: the agent
+learns a residual on a stable swing-damping feedback). scale [m] defaults to 5 m (E: a third of
+the line's length, enough to lead a swing of several metres without asking the flight
+controller for more than its limits).
 
-`RelativeObservation`: positions relative to the load reference now (the vehicle, the load
-and the look-ahead reference points), so the task looks the same wherever it is flown; the
-time becomes the fraction of the episode elapsed.
+`LearnerObservation`: positions relative to the load reference now (the vehicle, the load and
+the env's 4 s look-ahead points), the time as the fraction of the episode elapsed, and two
+learner-only keys: the load reference's preview over the planners' whole horizon
+("preview_position" relative to the load reference now, "preview_velocity",
+"preview_acceleration", each (13, 3) at 0, 1, ..., 12 s ahead, read from the Task as the
+planners read it) and "previous_action" (3,), the last normalized action (zero after a reset).
 
-`learner_env(env)`: ReferenceOffsetAction + RelativeObservation + FlattenObservation + float32,
+`learner_env(env)`: ReferenceOffsetAction + LearnerObservation + FlattenObservation + float32,
 what stable-baselines3 accepts; combine with its VecNormalize for observation/reward
 normalization.
 
@@ -19,13 +23,14 @@ normalization.
 SlungLoadEnvs (`VectorReferenceOffsetAction`, `VectorLearnerObservation`), computed for all N
 envs at once (one call per distinct Task); env i gets exactly what `learner_env` gives it,
 through autoresets in every mode (`info["final_obs"]` of SAME_STEP is mapped with the task of
-the episode it ends). The mapping functions (`offset_command`, `relative_observation`) are
+the episode it ends). The mapping functions (`offset_command`, `learner_observation`) are
 shared by the single-env wrappers, the vector wrappers and `agents.ppo_controller`; they take
 any leading batch shape.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -35,19 +40,41 @@ from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 from gymnasium.vector.utils import batch_space
 from gymnasium.wrappers import DtypeObservation, FlattenObservation
 
-OFFSET_SCALE = 5.0  # [m]
+from slung_env.damping import OFFSET_BOUND, DampingGains, damping_command
+
+OFFSET_SCALE = OFFSET_BOUND  # [m] the damping law's offset bound: one action space for both
 _POSITIONS = ("vehicle_position", "load_position")  # made relative to the load reference now
+# [s] the preview's times ahead: the planners' horizon (120 knots of 0.1 s), one point a
+# second (the swing's period is 7.5 s, so a second resolves it)
+PREVIEW_TIMES = np.linspace(0.0, 12.0, 13)
+PREVIEW_KEYS = ("preview_position", "preview_velocity", "preview_acceleration")
+PREVIOUS_ACTION = "previous_action"
 
 
 # -- the mappings (one implementation each; any leading batch shape) ---------------------------
 
 
-def offset_command(obs, task, action, scale: float = OFFSET_SCALE) -> np.ndarray:
+def damping_gains(damping: DampingGains | Mapping[str, float] | None) -> DampingGains | None:
+    """The base law's gains from DampingGains, a dict of its fields, or None (no law)."""
+    if damping is None or isinstance(damping, DampingGains):
+        return damping
+    if isinstance(damping, Mapping):
+        return DampingGains(**damping)
+    raise ValueError(
+        f"damping: expected DampingGains, a dict of its gains or None, got {damping!r}"
+    )
+
+
+def offset_command(
+    obs, task, action, scale: float = OFFSET_SCALE, damping: DampingGains | None = None
+) -> np.ndarray:
     """The command (..., 9) [m, m/s, m/s^2] for normalized offsets `action` (..., 3) in [-1, 1].
 
-    obs["time"] (..., 1) [s] is where the vehicle reference of `task` (one Task for the whole
-    batch) is read; the offset is `scale` [m] times the clipped action. Without a batch axis:
-    obs["time"] (1,), action (3,) -> (9,).
+    The base command is the vehicle reference of `task` (one Task for the whole batch) at
+    obs["time"] (..., 1) [s], or with `damping` gains the `damping` law's command for `obs`
+    (which then needs the load estimate and the reference entries); the offset, `scale` [m]
+    times the clipped action, is added to its position. Without a batch axis: obs["time"] (1,),
+    action (3,) -> (9,).
     """
     t = np.asarray(obs["time"], dtype=np.float64)[..., 0]
     a = np.asarray(action, dtype=np.float64)
@@ -60,13 +87,24 @@ def offset_command(obs, task, action, scale: float = OFFSET_SCALE) -> np.ndarray
             f"got {got}"
         )
     ref = task.vehicle_reference(t)
-    position = ref.position + scale * np.clip(a, -1.0, 1.0)
-    return np.concatenate([position, ref.velocity, ref.acceleration], axis=-1).astype(np.float64)
+    if damping is None:
+        base = np.concatenate([ref.position, ref.velocity, ref.acceleration], axis=-1)
+    else:
+        base = damping_command(obs, ref, *damping.as_tuple())
+    base[..., :3] += scale * np.clip(a, -1.0, 1.0)
+    return base.astype(np.float64)
+
+
+def learner_observation(obs, task, previous_action) -> dict:
+    """The learner's observation dict (module docstring) for env observations `obs` of `task`
+    and the last normalized actions `previous_action` (..., 3); entries keep their leading
+    batch shape."""
+    return _learner(obs, task.episode_length, [(task, ...)], previous_action)
 
 
 def relative_observation(obs, task) -> dict:
     """The observation dict with positions relative to the load reference now [m] and the time
-    as the fraction of `task`'s episode; entries keep their leading batch shape."""
+    as the fraction of `task`'s episode (no preview, no previous action)."""
     return _relative(obs, task.episode_length)
 
 
@@ -81,10 +119,31 @@ def _relative(obs, episode_length) -> dict:
     return out
 
 
-def relative_observation_space(space: spaces.Dict) -> spaces.Dict:
-    """The env's observation Dict with the time as a fraction of the episode, Box(0, inf)."""
+def _learner(obs, episode_length, groups, previous_action) -> dict:
+    """`learner_observation` for envs grouped by Task: groups [(Task, index of its envs)]."""
+    out = _relative(obs, episode_length)
+    t = np.asarray(obs["time"], dtype=np.float64)[..., 0]
+    origin = np.asarray(obs["reference_position"], dtype=np.float64)[..., 0, :]
+    shape = (*t.shape, PREVIEW_TIMES.size, 3)
+    preview = {key: np.empty(shape) for key in PREVIEW_KEYS}
+    for task, envs in groups:
+        ref = task.load_reference(t[envs][..., None] + PREVIEW_TIMES)
+        preview["preview_position"][envs] = ref.position - origin[envs][..., None, :]
+        preview["preview_velocity"][envs] = ref.velocity
+        preview["preview_acceleration"][envs] = ref.acceleration
+    out.update(preview)
+    out[PREVIOUS_ACTION] = np.clip(np.asarray(previous_action, dtype=np.float64), -1.0, 1.0)
+    return out
+
+
+def learner_observation_space(space: spaces.Dict) -> spaces.Dict:
+    """The env's observation Dict with the time as a fraction of the episode, Box(0, inf), and
+    the preview and previous-action keys."""
     spaces_ = dict(space.spaces)
     spaces_["time"] = spaces.Box(0.0, np.inf, (1,), np.float64)
+    for key in PREVIEW_KEYS:
+        spaces_[key] = spaces.Box(-np.inf, np.inf, (PREVIEW_TIMES.size, 3), np.float64)
+    spaces_[PREVIOUS_ACTION] = spaces.Box(-1.0, 1.0, (3,), np.float64)
     return spaces.Dict(spaces_)
 
 
@@ -111,12 +170,25 @@ def _checked_scale(scale: float) -> float:
 
 
 class ReferenceOffsetAction(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
-    """Action Box(-1, 1, (3,), float32) -> the (9,) trajectory command; see the module doc."""
+    """Action Box(-1, 1, (3,), float32) -> the (9,) trajectory command; see the module doc.
 
-    def __init__(self, env: gym.Env, scale: float = OFFSET_SCALE) -> None:
-        gym.utils.RecordConstructorArgs.__init__(self, scale=scale)
+    scale [m] > 0; damping: the base law's gains (DampingGains or a dict of them), None for
+    the reference follower.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        scale: float = OFFSET_SCALE,
+        damping: DampingGains | Mapping[str, float] | None = None,
+    ) -> None:
+        gains = damping_gains(damping)
+        gym.utils.RecordConstructorArgs.__init__(
+            self, scale=scale, damping=None if gains is None else gains.as_dict()
+        )
         gym.ActionWrapper.__init__(self, env)
         self.scale = _checked_scale(scale)
+        self.damping = gains
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         self._obs: dict[str, np.ndarray] | None = None
 
@@ -133,25 +205,42 @@ class ReferenceOffsetAction(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
     def action(self, action) -> np.ndarray:
         if self._obs is None:
             raise RuntimeError("step: call reset() first")
-        return offset_command(self._obs, self.env.unwrapped.task, action, self.scale)
+        return offset_command(self._obs, self.env.unwrapped.task, action, self.scale, self.damping)
 
 
-class RelativeObservation(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
-    """Positions relative to the current load reference; time as the episode's fraction."""
+class LearnerObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """The learner's observation dict (module docstring): relative positions, the episode's
+    fraction, the 12 s reference preview and the previous action (zero after a reset)."""
 
     def __init__(self, env: gym.Env) -> None:
         gym.utils.RecordConstructorArgs.__init__(self)
-        gym.ObservationWrapper.__init__(self, env)
-        self.observation_space = relative_observation_space(env.observation_space)
+        gym.Wrapper.__init__(self, env)
+        self.observation_space = learner_observation_space(env.observation_space)
+        self._previous = np.zeros(3)
+
+    def reset(self, **kwargs: Any):
+        obs, info = self.env.reset(**kwargs)
+        self._previous = np.zeros(3)
+        return self.observation(obs), info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        self._previous = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        return self.observation(obs), reward, terminated, truncated, info
 
     def observation(self, obs):
-        return relative_observation(obs, self.env.unwrapped.task)
+        return learner_observation(obs, self.env.unwrapped.task, self._previous)
 
 
-def learner_env(env: gym.Env, scale: float = OFFSET_SCALE) -> gym.Env:
-    """The env as a learner sees it: 3-D normalized action, relative flat float32 obs."""
-    relative = RelativeObservation(ReferenceOffsetAction(env, scale))
-    return DtypeObservation(FlattenObservation(relative), np.float32)
+def learner_env(
+    env: gym.Env,
+    scale: float = OFFSET_SCALE,
+    damping: DampingGains | Mapping[str, float] | None = None,
+) -> gym.Env:
+    """The env as a learner sees it: 3-D normalized action (an offset on the reference, or on
+    the `damping` law with its gains), the flat float32 learner observation."""
+    learner = LearnerObservation(ReferenceOffsetAction(env, scale, damping))
+    return DtypeObservation(FlattenObservation(learner), np.float32)
 
 
 # -- vector wrappers -----------------------------------------------------------------------------
@@ -213,36 +302,55 @@ class _EnvTasks:
         self._done_before = done
 
 
+_COMMAND_KEYS = (
+    "time",
+    "load_position",
+    "load_velocity",
+    "reference_position",
+    "reference_velocity",
+)  # what `offset_command` reads (the damping base: all)
+
+
 class VectorReferenceOffsetAction(VectorWrapper):
     """Actions (N, 3) in [-1, 1] -> the (N, 9) commands, env i as `ReferenceOffsetAction`.
 
-    One `offset_command` call per distinct Task among the envs; the reference is read at each
-    env's last observed time (the reset observation after a SAME_STEP autoreset).
+    One `offset_command` call per distinct Task among the envs; the base command is computed
+    from each env's last observation (the reset observation after a SAME_STEP autoreset).
     """
 
-    def __init__(self, env: VectorEnv, scale: float = OFFSET_SCALE) -> None:
+    def __init__(
+        self,
+        env: VectorEnv,
+        scale: float = OFFSET_SCALE,
+        damping: DampingGains | Mapping[str, float] | None = None,
+    ) -> None:
         super().__init__(env)
         self.scale = _checked_scale(scale)
+        self.damping = damping_gains(damping)
         self.single_action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._tasks = _EnvTasks(env)
-        self._time: np.ndarray | None = None  # (N, 1) [s]
+        self._obs: dict[str, np.ndarray] | None = None  # (N, ...) each
+
+    def _keep(self, obs) -> None:
+        keys = _COMMAND_KEYS if self.damping is not None else ("time",)
+        self._obs = {k: np.array(obs[k], dtype=np.float64) for k in keys}
 
     def reset(self, *, seed=None, options=None):
         obs, info = self.env.reset(seed=seed, options=options)
-        self._time = np.array(obs["time"], dtype=np.float64)
+        self._keep(obs)
         self._tasks.refresh()
         return obs, info
 
     def step(self, actions):
         obs, rewards, terminations, truncations, info = self.env.step(self.actions(actions))
-        self._time = np.array(obs["time"], dtype=np.float64)
+        self._keep(obs)
         self._tasks.after_step(terminations, truncations)
         return obs, rewards, terminations, truncations, info
 
     def actions(self, actions) -> np.ndarray:
         """(N, 3) normalized offsets -> (N, 9) commands [m, m/s, m/s^2]."""
-        if self._time is None:
+        if self._obs is None:
             raise RuntimeError("step: call reset() first")
         a = np.asarray(actions, dtype=np.float64)
         if a.shape != (self.num_envs, 3) or not np.all(np.isfinite(a)):
@@ -252,17 +360,31 @@ class VectorReferenceOffsetAction(VectorWrapper):
             )
         (task, envs), *others = self._tasks.groups
         if not others:
-            return offset_command({"time": self._time}, task, a, self.scale)
+            return offset_command(self._obs, task, a, self.scale, self.damping)
         commands = np.empty((self.num_envs, 9))
         for task, envs in self._tasks.groups:
-            commands[envs] = offset_command({"time": self._time[envs]}, task, a[envs], self.scale)
+            obs = {k: v[envs] for k, v in self._obs.items()}
+            commands[envs] = offset_command(obs, task, a[envs], self.scale, self.damping)
         return commands
 
 
+def _within(groups, envs: np.ndarray, n: int) -> list[tuple[Any, np.ndarray]]:
+    """The (Task, index) groups of n envs restricted to `envs`, indexed within `envs`."""
+    out = []
+    for task, members in groups:
+        mask = np.zeros(n, dtype=bool)
+        mask[members] = True
+        inside = np.flatnonzero(mask[envs])
+        if inside.size:
+            out.append((task, inside))
+    return out
+
+
 class VectorLearnerObservation(VectorWrapper):
-    """Dict observations (N, ...) -> (N, D) float32, env i as RelativeObservation +
-    FlattenObservation + float32; `info["final_obs"]` (SAME_STEP) is mapped too, with the
-    episode length of the episode it ends."""
+    """Dict observations (N, ...) -> (N, D) float32, env i as LearnerObservation +
+    FlattenObservation + float32 (its previous action zero where its observation starts an
+    episode); `info["final_obs"]` (SAME_STEP) is mapped too, with the Task of the episode it
+    ends and the action that ended it."""
 
     def __init__(self, env: VectorEnv) -> None:
         super().__init__(env)
@@ -270,44 +392,67 @@ class VectorLearnerObservation(VectorWrapper):
             raise ValueError(
                 f"env: expected a Dict single_observation_space, got {env.single_observation_space}"
             )
-        self._relative_space = relative_observation_space(env.single_observation_space)
-        self.single_observation_space = flat_float32_space(self._relative_space)
+        self._learner_space = learner_observation_space(env.single_observation_space)
+        self.single_observation_space = flat_float32_space(self._learner_space)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._tasks = _EnvTasks(env)
+        self._mode = self._tasks._mode
+        self._previous = np.zeros((self.num_envs, 3))
+        self._done_before = np.zeros(self.num_envs, dtype=bool)
 
     def reset(self, *, seed=None, options=None):
         obs, info = self.env.reset(seed=seed, options=options)
         self._tasks.refresh()
-        return self._map(obs, self._tasks.episode_lengths), info
+        self._previous = np.zeros((self.num_envs, 3))
+        self._done_before = np.zeros(self.num_envs, dtype=bool)
+        return self._map(obs, self._tasks.episode_lengths, self._tasks.groups), info
 
     def step(self, actions):
-        ending = self._tasks.episode_lengths  # of the episodes this step may end
+        ending = self._tasks.episode_lengths, self._tasks.groups  # of the episodes it may end
         obs, rewards, terminations, truncations, info = self.env.step(actions)
+        taken = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 3), -1, 1)
         self._tasks.after_step(terminations, truncations)
+        done = np.asarray(terminations, dtype=bool) | np.asarray(truncations, dtype=bool)
         if "final_obs" in info:
-            ended = info.get("_final_obs")
-            final = self._map_final(info["final_obs"], ended, ending)
+            final = self._map_final(info["final_obs"], info.get("_final_obs"), ending, taken)
             info = {**info, "final_obs": final}
-        return self._map(obs, self._tasks.episode_lengths), rewards, terminations, truncations, info
+        # the envs whose observation starts an episode: reset this step (SAME_STEP) or at this
+        # step, the one after their end (NEXT_STEP; their action was not flown)
+        if self._mode is AutoresetMode.SAME_STEP:
+            taken[done] = 0.0
+        elif self._mode is AutoresetMode.NEXT_STEP:
+            taken[self._done_before] = 0.0
+        self._done_before = done
+        self._previous = taken
+        mapped = self._map(obs, self._tasks.episode_lengths, self._tasks.groups)
+        return mapped, rewards, terminations, truncations, info
 
-    def _map(self, obs: dict, episode_lengths: np.ndarray) -> np.ndarray:
-        relative = _relative(obs, episode_lengths[:, None])
-        return _flatten_batch(self._relative_space, relative, len(episode_lengths))
+    def _map(self, obs: dict, episode_lengths: np.ndarray, groups, previous=None) -> np.ndarray:
+        previous = self._previous if previous is None else previous
+        learner = _learner(obs, episode_lengths[:, None], groups, previous)
+        return _flatten_batch(self._learner_space, learner, len(episode_lengths))
 
-    def _map_final(self, final_obs, mask, episode_lengths: np.ndarray) -> np.ndarray:
+    def _map_final(self, final_obs, mask, ending, taken: np.ndarray) -> np.ndarray:
         """The object array (N,) of final observations: mapped where `mask`, else None."""
         out = np.full(self.num_envs, None, dtype=object)
         if mask is None:
             mask = np.array([o is not None for o in final_obs], dtype=bool)
         ended = np.flatnonzero(mask)
         if ended.size:
+            lengths, groups = ending
             batch = {k: np.stack([final_obs[i][k] for i in ended]) for k in final_obs[ended[0]]}
-            for i, row in zip(ended, self._map(batch, episode_lengths[ended]), strict=True):
+            groups = _within(groups, ended, self.num_envs)
+            rows = self._map(batch, lengths[ended], groups, taken[ended])
+            for i, row in zip(ended, rows, strict=True):
                 out[i] = row
         return out
 
 
-def learner_vector_env(env: VectorEnv, scale: float = OFFSET_SCALE) -> VectorEnv:
+def learner_vector_env(
+    env: VectorEnv,
+    scale: float = OFFSET_SCALE,
+    damping: DampingGains | Mapping[str, float] | None = None,
+) -> VectorEnv:
     """A vector env of SlungLoadEnvs as a learner sees it: actions (N, 3) in [-1, 1],
     observations (N, D) float32; env i exactly as `learner_env` gives it."""
-    return VectorLearnerObservation(VectorReferenceOffsetAction(env, scale))
+    return VectorLearnerObservation(VectorReferenceOffsetAction(env, scale, damping))

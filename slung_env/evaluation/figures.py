@@ -576,58 +576,55 @@ def plot_learning_curve(
     baselines: Mapping[str, float] | None = None,
     label: str = "learner",
 ) -> Path:
-    """Mean held-out return vs environment steps, with optional baseline returns as lines.
+    """Held-out eq. 67 cost vs environment steps (log scale), with baseline costs as lines.
 
     Parameters
     ----------
     evaluations : sequence of mapping
-        Each with `timesteps` and `mean_return`; an optional `std_return` draws a band.
+        Each with `timesteps` and `cost`, a mapping maneuver -> mean cost (one line per
+        maneuver), or the older `mean_return` (its negative is the cost; one line).
     path : path
         Where to write the PNG.
     baselines : mapping of str to float, optional
-        Label -> mean return of a fixed controller (e.g. "reference"), horizontal lines.
+        Label -> the cost of a fixed controller (e.g. "reference"), horizontal lines.
     label : str
-        The learner's name in the legend (and its colour).
+        The learner's name in the title and the legend.
     """
     title = f"{label}: learning curve on held-out seeds"
-    rows = []
+    curves: dict[str, list[tuple[float, float]]] = {}
     for e in evaluations:
-        step, ret = _finite_float(e.get("timesteps")), _finite_float(e.get("mean_return"))
-        if not (math.isnan(step) or math.isnan(ret)):
-            rows.append((step, ret, _finite_float(e.get("std_return"))))
+        step = _finite_float(e.get("timesteps"))
+        costs = e.get("cost")
+        if not isinstance(costs, Mapping):
+            costs = {label: -_finite_float(e.get("mean_return"))}
+        for name, value in costs.items():
+            cost = _finite_float(value)
+            if not (math.isnan(step) or math.isnan(cost)) and cost > 0:
+                curves.setdefault(str(name), []).append((step, cost))
     lines = {k: _finite_float(v) for k, v in (baselines or {}).items()}
-    lines = {k: v for k, v in lines.items() if not math.isnan(v)}
-    if not rows and not lines:
+    lines = {k: v for k, v in lines.items() if not math.isnan(v) and v > 0}
+    if not curves and not lines:
         return _no_data_figure(path, title, (8, 4.8))
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 4.8))
-    if rows:
-        steps, ret, sd = np.array(sorted(rows)).T
-        ax.plot(steps, ret, "o-", color=controller_colour(label), ms=4, label=label)
-        if np.isfinite(sd).any():
-            sd = np.nan_to_num(sd)
-            ax.fill_between(
-                steps,
-                ret - sd,
-                ret + sd,
-                color=controller_colour("ppo"),
-                alpha=0.2,
-                lw=0,
-                label="± sd over seeds",
-            )
+    for name, points in curves.items():
+        steps, cost = np.array(sorted(points)).T
+        ax.plot(steps, cost, "o-", ms=4, label=f"{label}, {name}" if name != label else label)
+    if curves:
         ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
     else:
         _no_data(ax, "no evaluations", clear_ticks=False, y=0.85)  # baselines keep the y ticks
         ax.set_xticks([])
-    for label, value in lines.items():
+    for name, value in lines.items():
         ax.axhline(
-            value, color=controller_colour(label), ls="--", lw=1.3, label=f"{label}: {value:.4g}"
+            value, color=controller_colour(name), ls="--", lw=1.3, label=f"{name}: {value:.4g}"
         )
+    ax.set_yscale("log")
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("mean return (= - eq. 67 cost)")
+    ax.set_ylabel("eq. 67 cost")
     ax.set_title(title)
-    ax.grid(alpha=0.3)
+    ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8, loc="best")
     return save_figure(fig, path, dpi=DPI)
 

@@ -494,7 +494,7 @@ def learning_curves(run: RunDirectory, out: Path) -> list[Part]:
                 "img",
                 Image(
                     f"figures/{path.name}",
-                    f"{name}: learning curve (mean held-out return = minus the eq. 67 cost)",
+                    f"{name}: learning curve (held-out eq. 67 cost per maneuver)",
                 ),
             )
         )

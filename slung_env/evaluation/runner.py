@@ -41,7 +41,7 @@ from slung_env.env import SlungLoadEnv
 from slung_env.evaluation import store
 from slung_env.evaluation.metrics import episode_metrics
 from slung_env.evaluation.store import ExistingPolicy, RunDirectory
-from slung_env.evaluation.study import DEFAULT_DT, EpisodeSpec, Study
+from slung_env.evaluation.study import DEFAULT_DT, RANDOMIZATIONS, EpisodeSpec, Study
 from slung_env.evaluation.trace import TraceRecorder, write_trace
 
 BACKENDS = ("process", "serial", "ray")
@@ -59,6 +59,7 @@ def make_env(spec: EpisodeSpec) -> SlungLoadEnv:
         navigation_errors=spec.navigation_errors,
         camera_scale=spec.camera_scale,
         charge_latency=spec.latency != "off",
+        randomization=RANDOMIZATIONS[spec.randomization],
     )
 
 

@@ -20,7 +20,9 @@ A study file is TOML (or YAML with PyYAML installed)::
 Conditions (`CONDITIONS`): observation_mode, navigation_errors, wind_speed [m/s], turbulence,
 planner_dt [s] in [0.01, 1] (the knot spacing of controllers whose constructor takes `dt`;
 "default" keeps theirs, and for the others the axis collapses), latency ("off", "measured": the
-controller's own compute time delays its command, or a fixed number of seconds).
+controller's own compute time delays its command, or a fixed number of seconds),
+randomization ("off", or "mass_length": the load's mass and the line's length drawn per
+episode, `RANDOMIZATIONS`; the controllers' Task keeps the nominal values).
 
 Each episode has a key: a hash of everything that decides its outcome, so an episode shared
 by two blocks runs once and a resumed run finds what is done. The key does not hold the code
@@ -47,6 +49,7 @@ from pathlib import Path
 from typing import Any
 
 from slung_env.controllers import available_controllers
+from slung_env.env import DomainRandomization
 from slung_env.maneuvers import MANEUVER_NAMES
 from slung_env.sensing.pipeline import SENSING_MODES
 
@@ -54,6 +57,12 @@ OBSERVATION_MODES = SENSING_MODES
 TURBULENCE_LEVELS = ("none", "light", "moderate", "severe")
 LATENCY_MODES = ("off", "measured")
 DEFAULT_DT = "default"
+# E: the spread the learners train on (agents.train.RANDOMIZATION, without its wind): the
+# nominal 4.4 kg and 14 m inside 2.5-6.0 kg and 12-16 m
+RANDOMIZATIONS: dict[str, DomainRandomization | None] = {
+    "off": None,
+    "mass_length": DomainRandomization(load_mass=(2.5, 6.0), cable_length=(12.0, 16.0)),
+}
 BUILTIN_STUDIES = ("paper", "quick", "robustness")
 
 
@@ -127,6 +136,7 @@ CONDITIONS: dict[str, tuple[Any, Any]] = {  # name -> (default, validator)
     "turbulence": ("none", _choice(TURBULENCE_LEVELS)),
     "planner_dt": (DEFAULT_DT, _planner_dt),
     "latency": ("off", _latency),
+    "randomization": ("off", _choice(tuple(RANDOMIZATIONS))),
 }
 
 
@@ -146,6 +156,7 @@ class EpisodeSpec:
     duration: float | None  # [s] or None: the maneuver's
     camera_scale: int
     controller_options: Mapping[str, Any] = field(default_factory=dict)
+    randomization: str = "off"  # a key of RANDOMIZATIONS
 
     @property
     def key(self) -> str:

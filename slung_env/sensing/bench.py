@@ -17,7 +17,8 @@ false detections: any detection on a frame without the lid, and a detection more
 the lid's projected radius (~12 px) from its centre on a frame with it (a detection
 within it is a hit, whatever its error). Also the render time per frame. Times are also
 given over our full-frame detector's, measured beside it. Speed is reported, never asserted
-(DESIGN.md). `detector_table` is the `detector` entry point of `slung_env.benchmarks`.
+(docs/design.md#performance-contracts). `detector_table` is the `detector` entry point of
+`slung_env.benchmarks`.
 
 OpenCV settings, tuned on these frames for a bright disk of the expected size (the lid's
 semi-axes a_c, a_r in pixels at the nominal range):
@@ -59,7 +60,7 @@ from slung_env.sensing.detector import DiskDetector
 
 ALTITUDE = 30.0  # [m] camera height above the ground; E: a typical slung-load hover
 LINE_LENGTH = 14.02  # [m] hook to lid; Sec. 4 (46 ft)
-LID_RADIUS = 0.12  # [m] E: the 0.24 m bucket (PARAMETERS.md)
+LID_RADIUS = 0.12  # [m] E: the 0.24 m bucket (docs/parameters.md#load)
 HOOK_OFFSET = (0.5, 0.0, 0.5)  # [m] camera -> hook, body frame; E: hook ahead of and below it
 ATTITUDE_STD = math.radians(3.0)  # [rad] roll and pitch spread of the hover; E
 WINDOW_ERROR_STD = 8.0  # [px] error of the predicted pixel given to the windowed search; E

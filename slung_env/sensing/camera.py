@@ -89,10 +89,11 @@ def _positive_int(name: str, value, minimum: int = 1) -> None:
 class CameraParams:
     """The camera: sensor, lens (eq. 63), mount, rendering resolution and sensor noise."""
 
-    width: int = 1360  # l_x [px]; F: Prosilica GC1380, 1360 x 1024 (PARAMETERS.md)
+    width: int = 1360  # l_x [px]; F: Prosilica GC1380, 1360 x 1024 (docs/parameters.md#camera)
     height: int = 1024  # l_y [px]; F: as above
-    # [rad] horizontal field of view (rho = FOV / l_x). E: the 8 mm lens row of PARAMETERS.md
-    # (the paper does not name the lens); the bucket is then ~23 px wide at 14 m
+    # [rad] horizontal field of view (rho = FOV / l_x). E: an 8 mm lens on the 2/3 in sensor
+    # (docs/parameters.md#camera; the paper does not name the lens); the bucket is then ~23 px
+    # wide at 14 m
     field_of_view: float = math.radians(57.5)
     # "paper": eq. 63 exactly (p_y scaled by l_x / l_y; vertical FOV = horizontal FOV);
     # "square": square angular pixels (rho in both directions), the physical sensor. Sec. 5.3
@@ -373,7 +374,7 @@ class RenderParams:
     sky_gray: float = 170.0  # [gray] rays that miss the ground (the horizon); E
     lid_gray: float = 240.0  # [gray] the white lid; E: "about 230-250" at that exposure
     cable_gray: float = 40.0  # [gray] the line; E: a dark braided line
-    cable_diameter: float = 0.0064  # [m] 1/4 in line; PARAMETERS.md (line density row)
+    cable_diameter: float = 0.0064  # [m] 1/4 in line; docs/parameters.md#line
     supersample: int = 4  # subsamples per axis of a pixel on a shape's edge (coverage); E
     # [rendered px] the ground texture is sampled every ground_step pixels and bilinearly
     # upsampled. E: its finest grain (1.5 texels = 7.5 cm) is ~3 px wide at 30 m height
@@ -787,7 +788,7 @@ class Renderer:
             normal is -lid_axis_ned, which points up towards the camera when the bucket
             hangs; the lid is drawn only when the camera is on that side. Required with
             lid_centre_ned.
-        lid_radius : [m] radius of the lid. E: the 0.24 m bucket of PARAMETERS.md.
+        lid_radius : [m] radius of the lid. E: the 0.24 m bucket (docs/parameters.md#load).
         cable_points : (n, 3) [m] NED points along the line (n >= 2), or None. Drawn over the
             lid (the line is between the camera and the lid).
         distractors : BrightPatch, Glint and BrightLine items, drawn in order under the lid

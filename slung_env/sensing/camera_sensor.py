@@ -15,7 +15,7 @@ from slung_env.sensing.camera import CameraModel, CameraParams, Renderer
 from slung_env.sensing.detector import Detection, DetectorParams, DiskDetector
 from slung_env.units import FT
 
-LID_RADIUS = 0.12  # [m]; E: the 0.24 m bucket of PARAMETERS.md
+LID_RADIUS = 0.12  # [m]; E: the 0.24 m bucket (docs/parameters.md#load)
 
 
 class CameraSensor:

@@ -486,9 +486,10 @@ class LoadEstimatorParams:
     substeps: int = 1
     # [rad^2/s^3] white swing-acceleration noise PSD q; E: drag, line flexibility, nav noise
     swing_acceleration_psd: float = 1.0e-4
-    # [rad] horizontal field of view; E: 8 mm lens on the GC1380's 2/3 in sensor, PARAMETERS.md
+    # [rad] horizontal field of view; E: 8 mm lens on the GC1380's 2/3 in sensor
+    # (docs/parameters.md#camera)
     field_of_view: float = float(np.radians(57.5))
-    # [px] image width; F: Prosilica GC1380, 1360 x 1024 (Sec. 4, PARAMETERS.md)
+    # [px] image width; F: Prosilica GC1380, 1360 x 1024 (Sec. 4; docs/parameters.md#camera)
     image_width: int = 1360
     # [px] 1 sigma of the detected pixel itself (quantization, calibration); E
     pixel_error: float = 1.0

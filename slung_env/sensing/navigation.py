@@ -52,12 +52,13 @@ from slung_env.sim.rigid_body import quat_to_matrix
 class NavigationErrorParams:
     """Error magnitudes of the navigation solution (1 sigma, per axis).
 
-    Defaults: PARAMETERS.md's DGPS/INS rows, with their marks (F found, E estimate).
+    Defaults: the DGPS/INS rows of docs/parameters.md#navigation-errors, with their marks
+    (F found, E estimate).
     """
 
     enabled: bool = True  # False: error-free navigation (truth), the paper's Sec. 7.3 mode
     # [m] F: RTK-class DGPS/INS "position error < 0.1 m" (SPAN-IGM table, EURASIP J. Adv.
-    # Signal Process. 2023; PARAMETERS.md); GTMax used differential GPS; range 0.02-0.5 m
+    # Signal Process. 2023); GTMax used differential GPS (Johnson & Schrage); range 0.02-0.5 m
     position_sigma: float = 0.1
     # [s] E: DGPS errors (multipath, residual atmosphere) decorrelate over tens of seconds
     position_correlation_time: float = 30.0
@@ -65,14 +66,16 @@ class NavigationErrorParams:
     velocity_sigma: float = 0.05
     # [s] E: velocity errors follow the INS/GPS blending, a few seconds
     velocity_correlation_time: float = 2.0
-    # [rad] = 0.3 deg, E: PARAMETERS.md gives 0.2-0.5 deg roll/pitch (E there too)
+    # [rad] = 0.3 deg, E: within the estimated 0.2-0.5 deg roll/pitch range
+    # (docs/parameters.md#navigation-errors)
     tilt_sigma: float = float(np.radians(0.3))
-    # [rad] = 0.75 deg, E: PARAMETERS.md gives 0.5-1 deg heading (E there too)
+    # [rad] = 0.75 deg, E: within the estimated 0.5-1 deg heading range
+    # (docs/parameters.md#navigation-errors)
     heading_sigma: float = float(np.radians(0.75))
     # [s] E: aided-INS attitude errors wander on the time scale of the GPS corrections, a minute
     attitude_correlation_time: float = 60.0
     # [m/s^2] = 2 mg, per body axis, drawn at reset and held. F (ranges): MTi-G 2000 ug,
-    # FSAS 1000 ug (Hindawi MPE 2013 Table 6; PARAMETERS.md 1-5 mg); the GTMax IMU's value E
+    # FSAS 1000 ug (Hindawi MPE 2013 Table 6; range 1-5 mg); the GTMax IMU's value E
     accelerometer_bias_sigma: float = 0.02
     # [m/s^2/sqrt(Hz)] E: vibration left in the reported acceleration, 0.05 m/s^2 at 100 Hz
     acceleration_noise_density: float = 0.005

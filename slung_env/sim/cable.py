@@ -68,9 +68,11 @@ class CableParams:
     # n; E: the kicked hover's load 1.6 cm (explicit) or 1.9 cm (implicit, 5 ms) from a
     # 40-segment line's, at 400x or 940x real time (README study, `slung-eval bench world`)
     segments: int = 5
-    linear_density: float = 0.025  # rho [kg/m]; E: 1/4 in braided nylon, PARAMETERS.md
-    axial_stiffness: float = 30e3  # EA [N]; E: 10-50 kN at bucket loads, PARAMETERS.md
-    damping_ratio: float = 0.05  # zeta of the bounce mode; E: 0.02-0.1, PARAMETERS.md
+    # rho [kg/m]; E: 1/4 in braided nylon (docs/parameters.md#line, the density row)
+    linear_density: float = 0.025
+    # EA [N]; E: 10-50 kN at bucket loads, from UFC 4-159-03 Table 6-8 (docs/parameters.md#line)
+    axial_stiffness: float = 30e3
+    damping_ratio: float = 0.05  # zeta of the bounce mode; E: 0.02-0.1, docs/parameters.md#line
     diameter: float = 0.0064  # D [m]; 1/4 in line
     drag_coefficient: float = 1.2  # C_D cross-flow; F: long cylinder at Re ~ 1e3-1e5
 

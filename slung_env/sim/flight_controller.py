@@ -125,31 +125,35 @@ FC_PARAM_SIZE = 12
 class FlightControllerParams:
     """Gains and limits of the flight controller (module docstring for the control law).
 
-    Marks as PARAMETERS.md: E = our estimate; no GTMax controller numbers are public (the
-    gains of ref. 53 are not in the excerpts found), so these are defaults to sweep. The gains
-    are tuned for the `VehicleParams` defaults (moment_time_constant 0.15 s).
+    Marks as docs/parameters.md#marks: E = our estimate; no GTMax controller numbers are public
+    (the gains of ref. 53 are not in the excerpts found), so these are defaults to sweep
+    (docs/parameters.md#flight-controller). The gains are tuned for the `VehicleParams` defaults
+    (moment_time_constant 0.15 s).
     """
 
-    rate: float = 100.0  # [Hz] DESIGN.md ("flight controller 100 Hz")
+    rate: float = 100.0  # [Hz] E: design choice, docs/design.md#rates-and-timing
     # [rad/s] E: 0.7 (the usual figure), a fifth of the attitude bandwidth (3.6 rad/s) so the
     # loops stay apart: the attitude lag lifts the 5 m step overshoot from the 4.6 % of
     # zeta = 0.7 to 9.4 %; wn = 0.8 gives 12.5 %, 1.0 gives 21 %; 0.6 gives 7 % but settles
-    # slower (7.6 s). Below the load's swing, 0.84 rad/s (PARAMETERS.md)
+    # slower (7.6 s). Below the load's swing, 0.84 rad/s (docs/parameters.md#derived-figures)
     position_frequency: float = 0.7
     position_damping: float = 0.7  # [-] E: the standard second-order choice
     # [rad/s] E: with rate_gain 6 and the 0.15 s flapping lag the attitude step has no
     # overshoot (so a tilt at max_tilt is not exceeded) and a -3 dB closed-loop bandwidth of
-    # 3.6 rad/s, inside PARAMETERS.md's 2-4 rad/s; stable for any lag < 1 / 1.75 = 0.57 s
+    # 3.6 rad/s, inside the 2-4 rad/s of docs/parameters.md#flight-controller; stable for any
+    # lag < 1 / 1.75 = 0.57 s
     attitude_frequency: float = 1.75
     # [1/s] E: the largest-bandwidth overshoot-free attitude chain found for this
     # attitude_frequency (K = 3.4, the rate loop alone damped 0.7, overshoots 9.5 %); rate
     # loop tau s^2 + s + K damped 0.53 at 6.3 rad/s
     rate_gain: float = 6.0
-    max_tilt: float = math.radians(25.0)  # [rad] E: PARAMETERS.md 20-30 deg, the middle
+    # [rad] E: 20-30 deg, the middle (docs/parameters.md#flight-controller)
+    max_tilt: float = math.radians(25.0)
     # [m/s] E: limit on the speed the position error alone asks for (not on the commanded
     # velocity); above the paper's 10 ft/s = 3 m/s manoeuvres (Sec. 7) so those stay linear
     max_speed: float = 5.0
-    max_climb_rate: float = 3.0  # [m/s] E: PARAMETERS.md 2-4 m/s; the same limit, vertical
+    # [m/s] E: 2-4 m/s (docs/parameters.md#flight-controller); the same limit, vertical
+    max_climb_rate: float = 3.0
     # the adaptive element (the paper's NN adaptation, ref. 53, here a disturbance observer);
     # on by default: without it the vehicle sags 1.3 m under the load's weight
     adaptive: bool = True

@@ -38,12 +38,12 @@ class LoadParams:
     """The bucket."""
 
     mass: float = 8.4 * LB  # [kg] = 3.810; Sec. 4
-    diameter: float = 0.24  # D [m]; E: 2 gal bucket scaled from the 5 gal one, PARAMETERS.md
+    diameter: float = 0.24  # D [m]; E: 2 gal bucket scaled from 5 gal, docs/parameters.md#load
     height: float = 0.25  # H [m]; E: as above
     attachment_height: float = 0.125  # [m] lid centre above the centre of mass; E: uniform
-    cross_drag_coefficient: float = 0.7  # C_c; E: short cylinder L/D ~ 1, PARAMETERS.md
-    axial_drag_coefficient: float = 1.0  # C_a; E: lidded flat face 0.9-1.15, PARAMETERS.md
-    strouhal: float = 0.2  # St; F: subcritical cylinder, PARAMETERS.md
+    cross_drag_coefficient: float = 0.7  # C_c; E: short cylinder L/D ~ 1 (Hoerner, R)
+    axial_drag_coefficient: float = 1.0  # C_a; E: lidded flat face 0.9-1.15 (Hoerner, R)
+    strouhal: float = 0.2  # St; F: subcritical cylinder; sources in docs/parameters.md#load
     shedding_lift_coefficient: float = 0.3  # C_L amplitude; E: a typical bluff-body value
     vortex_shedding: bool = False  # the unsteady side force of Sec. 4 (ref. 56), off by default
 

@@ -173,24 +173,26 @@ def _triple(name: str, value: Any, low: float = -math.inf, *, open_low: bool = F
 class VehicleParams:
     """Mass properties, rotor actuator model and aerodynamics of a GTMax-class helicopter.
 
-    Marks (PARAMETERS.md): F found in a published source, R recalled, E our estimate. Few
-    RMAX-specific rotor, inertia or controller figures are public: the E rows are defaults to
-    sweep. Tuples are stored as tuples of floats; `vector()` packs everything for the kernels.
+    Marks (docs/parameters.md#marks): F found in a published source, R recalled, E our
+    estimate. Few RMAX-specific rotor, inertia or controller figures are public: the E rows are
+    defaults to sweep. Sources: docs/parameters.md#vehicle. Tuples are stored as tuples of
+    floats; `vector()` packs everything for the kernels.
     """
 
-    mass: float = 64.0  # [kg] F: GTMax empty mass, paper Sec. 1; PARAMETERS.md (H)
-    # (Ixx, Iyy, Izz) principal, about the CG [kg m^2] E: PARAMETERS.md (X-Cell inertias of
-    # Gavrilets scaled by m L^2, x~31; ranges 3-7 / 8-18 / 7-14)
+    mass: float = 64.0  # [kg] F: GTMax empty mass, paper Sec. 1; verticalmag.com (2015) (H)
+    # (Ixx, Iyy, Izz) principal, about the CG [kg m^2] E: X-Cell inertias of Gavrilets scaled
+    # by m L^2, x~31; ranges 3-7 / 8-18 / 7-14 (docs/parameters.md#vehicle)
     inertia: tuple[float, float, float] = (5.0, 12.0, 10.0)
     # [s] E: rotor thrust lag = uniform-inflow (Pitt-Peters) time constant 0.849 / (4 lambda0
     # Omega) with lambda0 = v_i / (Omega R) = 5.8 / 139 = 0.042 (hover, T ~ 630 N, R 1.56 m,
-    # Omega 89 rad/s, PARAMETERS.md): 0.057 s, rounded up to 0.06 for the collective servo
+    # Omega 89 rad/s; docs/parameters.md#vehicle): 0.057 s, rounded up to 0.06 for the
+    # collective servo
     thrust_time_constant: float = 0.06
-    # [s] E: flapping lag with flybar, PARAMETERS.md 0.1-0.3 s; 0.15 keeps a 2-4 rad/s
-    # attitude loop without rotor inversion well damped (stability needs w_att < 1/tau)
+    # [s] E: flapping lag with flybar, 0.1-0.3 s (docs/parameters.md#vehicle); 0.15 keeps a
+    # 2-4 rad/s attitude loop without rotor inversion well damped (stability needs w_att < 1/tau)
     moment_time_constant: float = 0.15
-    # [N] E: the MTOW weight, 94 kg g = 1.39 x the weight of 64 + 3.81 kg (PARAMETERS.md
-    # thrust/weight margin ~1.39)
+    # [N] E: the MTOW weight, 94 kg g = 1.39 x the weight of 64 + 3.81 kg (the thrust/weight
+    # margin of docs/parameters.md#vehicle)
     max_thrust: float = 94.0 * GRAVITY
     min_thrust: float = 0.0  # [N] E: collective at flat pitch (no negative thrust modelled)
     # [N/s] E: collective servo sweeps the whole 0..max_thrust range in ~0.3 s
@@ -202,8 +204,8 @@ class VehicleParams:
     max_moment: tuple[float, float, float] = (60.0, 80.0, 60.0)
     # [N m/s] E: full authority reached in 0.2 s (cyclic and pedal servo slew)
     moment_rate_limit: tuple[float, float, float] = (300.0, 400.0, 300.0)
-    # (front, side, top) C_D S [m^2] E: PARAMETERS.md (X-Cell areas scaled by L^2; ranges
-    # 0.4-0.6 / 0.9-1.5 / 0.6-1.0)
+    # (front, side, top) C_D S [m^2] E: X-Cell areas scaled by L^2; ranges 0.4-0.6 / 0.9-1.5 /
+    # 0.6-1.0 (docs/parameters.md#vehicle)
     drag_area: tuple[float, float, float] = (0.5, 1.2, 0.8)
     air_density: float = 1.225  # [kg/m^3] F: ISA sea level
     # body CG -> hook [m]; E: a belly hook on a ~0.4 m deep fuselage with the CG near its

@@ -10,8 +10,9 @@ from W20 is not modelled, so `speed` and the turbulence intensity W20 are set in
 
 Turbulence
 ----------
-The gust is the low-altitude Dryden model (PARAMETERS.md, "Dryden form"). With h the altitude in
-FEET, clamped to [10 ft, 1000 ft] (the model's range; the vehicle flies at ~34 m):
+The gust is the low-altitude Dryden model (docs/parameters.md#wind-and-turbulence, "Dryden
+form"). With h the altitude in FEET, clamped to [10 ft, 1000 ft] (the model's range; the
+vehicle flies at ~34 m):
 
     L_w = h,   L_u = L_v = h / (0.177 + 0.000823 h)^1.2,
     sigma_w = 0.1 W20,   sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h)^0.4,
@@ -104,9 +105,9 @@ TURBULENCE_LEVELS: tuple[str, ...] = get_args(Turbulence)
 # W20, the wind speed 20 ft above ground that sets the low-altitude intensity [m/s].
 TURBULENCE_W20: dict[str, float] = {
     "none": 0.0,  # no turbulence
-    "light": 15.0 * KNOT,  # 7.72; F: MathWorks Dryden doc (MIL-F-8785C), PARAMETERS.md
+    "light": 15.0 * KNOT,  # 7.72; F: MathWorks Dryden doc (MIL-F-8785C)
     "moderate": 30.0 * KNOT,  # 15.4; F: as above, Modelica doc "30 kts for medium"
-    "severe": 45.0 * KNOT,  # 23.2; R: PARAMETERS.md marks 45 kt severe as recalled
+    "severe": 45.0 * KNOT,  # 23.2; R: recalled (docs/parameters.md#wind-and-turbulence)
 }
 
 ALTITUDE_MIN = 10.0 * FT  # [m] 3.05; F: low-altitude Dryden model range, MIL-F-8785C
@@ -118,9 +119,9 @@ _SERIES_TERMS = 30  # E: x^30 / 30! < 1e-32 for x <= 1
 _THETA_MAX = 1000.0  # E: theta is clamped here; exp(-1000) = 0, the filters are memoryless
 _CHUNK = 65536  # samples per noise block in `sample` (bounds memory; same random stream)
 
-_DRYDEN_A = 0.177  # F: MIL-F-8785C low-altitude scale-length formula, PARAMETERS.md
+_DRYDEN_A = 0.177  # F: MIL-F-8785C low-altitude scale-length formula (MathWorks, Modelica docs)
 _DRYDEN_B = 0.000823  # [1/ft] F: as above (the radlab-sketch code's 0.00823 is a typo)
-_SIGMA_W_PER_W20 = 0.1  # F: sigma_w = 0.1 W20, MIL-F-8785C, PARAMETERS.md
+_SIGMA_W_PER_W20 = 0.1  # F: sigma_w = 0.1 W20, MIL-F-8785C
 
 _C1 = 0.5  # output weights of the unit second-order state: gust = sigma (C1 z1 + C2 z2)
 _C2 = 0.5 * math.sqrt(3.0)
@@ -193,7 +194,8 @@ class WindParams:
     speed: float = 0.0  # [m/s] E: calm; the paper's flight test had 2.3 mph = 1.0 m/s, Sec. 8
     direction: float = 0.0  # [rad] E: towards north; any value (the paper's were "varied")
     turbulence: Turbulence = "none"  # E: none by default; levels F/R in TURBULENCE_W20
-    w20: float | None = None  # [m/s] E: None = the level's W20 (PARAMETERS.md, Dryden rows)
+    # [m/s] E: None = the level's W20 (docs/parameters.md#wind-and-turbulence)
+    w20: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "speed", _nonnegative("speed", self.speed, "[m/s]"))

@@ -64,7 +64,8 @@ def test_resume_continues_the_step_count(smoke_run, tmp_path, monkeypatch):
     before = json.loads((run / "evaluations.json").read_text())
     # a run killed after an evaluation at 1536 but before its checkpoint there (eval-every
     # below checkpoint-every): the resumed run evaluates 1536 again and must not keep both
-    stale = {"timesteps": 1536, "mean_return": 12345.0, "wall_seconds": 1.0}
+    stale = {"timesteps": 1536, "cost": {"hover": 12345.0}, "mean_cost": 12345.0,
+             "wall_seconds": 1.0}  # fmt: skip
     (run / "evaluations.json").write_text(json.dumps([*before, stale]))
     replaced, real_replace = [], os.replace
     monkeypatch.setattr(os, "replace", lambda a, b: (replaced.append(Path(b).name),
@@ -75,7 +76,7 @@ def test_resume_continues_the_step_count(smoke_run, tmp_path, monkeypatch):
     assert steps[: len(before)] == [e["timesteps"] for e in before]
     assert after[-1]["timesteps"] >= 2048 > before[-1]["timesteps"]
     assert len(steps) == len(set(steps)), steps
-    assert 12345.0 not in [e["mean_return"] for e in after]
+    assert 12345.0 not in [e["mean_cost"] for e in after]
     assert {"config.json", "evaluations.json"} <= set(replaced)  # written atomically
     with pytest.raises(ValueError, match=r"config: .*config.json holds a different config"):
         train_main(["--out", str(run), *SMOKE, "--seed", "5"])
@@ -119,11 +120,19 @@ def test_a_run_stopped_before_its_first_checkpoint_says_it_restarts_from_zero(
     assert "no checkpoint yet: starting from step 0" in capsys.readouterr().out
 
 
-def test_bad_policy_files(tmp_path):
+def test_bad_policy_files(tmp_path, smoke_run):
+    import shutil
+
     with pytest.raises(FileNotFoundError, match=r"policy: .*model.zip does not exist"):
         PPOController(tmp_path)
     (tmp_path / "model.zip").write_bytes(b"not a zip")
-    with pytest.raises(ValueError, match=r"policy: .*model.zip is not a readable policy"):
+    with pytest.raises(FileNotFoundError, match=r"policy: .*config.json does not exist"):
+        PPOController(tmp_path)
+    (tmp_path / "config.json").write_text('{"algorithm": "td3"}')
+    with pytest.raises(ValueError, match=r"config.json: algorithm must be one of \('ppo', 'sac'\)"):
+        PPOController(tmp_path)
+    (tmp_path / "config.json").write_text('{"algorithm": "ppo", "normalize": false}')
+    with pytest.raises(ValueError, match=r"policy: .*model.zip is not a readable PPO policy"):
         PPOController(tmp_path)
     import gymnasium as gym
     from stable_baselines3 import PPO
@@ -133,8 +142,22 @@ def test_bad_policy_files(tmp_path):
     PPO("MlpPolicy", gym.make("Pendulum-v1"), n_steps=64, batch_size=64).save(
         str(other / "model.zip")
     )
+    (other / "config.json").write_text('{"algorithm": "ppo", "normalize": false}')
     with pytest.raises(ValueError, match=r"trained for observations of shape \(3,\)"):
         PPOController(other)
+    # a normalized policy without its statistics is refused (it would act on raw inputs)
+    bare = tmp_path / "bare"
+    shutil.copytree(smoke_run, bare)
+    (bare / "vecnormalize.pkl").unlink()
+    with pytest.raises(
+        FileNotFoundError, match=r"vecnormalize.pkl does not exist, but .*normalize"
+    ):
+        PPOController(bare)
+    # the algorithm is the config's, not guessed from the archive
+    config = json.loads((bare / "config.json").read_text())
+    (bare / "config.json").write_text(json.dumps({**config, "algorithm": "sac"}))
+    with pytest.raises(ValueError, match=r"model.zip is not a readable SAC policy"):
+        PPOController(bare)
 
 
 @pytest.mark.skipif(not (SHIPPED_POLICY / "model.zip").exists(), reason="no shipped policy")
@@ -185,6 +208,7 @@ def test_loading_a_policy_is_said_to_run_its_code(tmp_path, capsys):
     """model.zip and vecnormalize.pkl are unpickled: a policy directory is trusted code."""
     assert "trusted code" in PPOController.__doc__ and "pickle" in PPOController.__doc__
     (tmp_path / "model.zip").write_bytes(b"not a zip")
+    (tmp_path / "config.json").write_text('{"algorithm": "ppo"}')
     with pytest.raises(ValueError, match=r"trusted code"):
         PPOController(tmp_path)
     from slung_env.evaluation.cli import main as eval_main

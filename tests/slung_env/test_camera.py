@@ -188,7 +188,8 @@ def test_index_offset_conversions_with_scale():
 def test_projected_radius():
     a = CAMERA.projected_radius_px(0.12, 14.02)
     assert a == pytest.approx(math.atan2(0.12, 14.02) / CAMERA.rho)
-    assert 11.0 < a < 12.5  # the ~23 px wide bucket of PARAMETERS.md (8 mm lens)
+    # the ~23 px wide bucket at 14 m with the 8 mm lens (docs/parameters.md#derived-figures)
+    assert 11.0 < a < 12.5
 
 
 # ----------------------------------------------------------------------------- renderer

@@ -114,7 +114,7 @@ def test_state_layout_and_parameter_vector():
     assert p[P_THRUST_TIME_CONSTANT] == PARAMS.thrust_time_constant
     assert p[P_MOMENT_TIME_CONSTANT] == PARAMS.moment_time_constant
     assert p[P_GRAVITY] == GRAVITY
-    # max thrust: the thrust/weight margin 1.39 over vehicle + bucket (PARAMETERS.md)
+    # max thrust: the thrust/weight margin 1.39 over vehicle + bucket (docs/parameters.md#vehicle)
     assert PARAMS.max_thrust / ((64.0 + 3.81) * GRAVITY) == pytest.approx(1.39, abs=0.01)
 
 

@@ -81,7 +81,8 @@ def swing_period(world: World, duration: float, speed: float = 0.3) -> float:
 def test_pendulum_period_matches_the_chain(integrator):
     world = held_world(integrator)
     expected = chain_period(world)
-    # a rigid point-mass pendulum of the line's length would swing in 7.51 s (PARAMETERS.md)
+    # a rigid point-mass pendulum of the line's length would swing in 7.51 s, 2 pi sqrt(L / g)
+    # (docs/parameters.md#derived-figures)
     assert 7.4 < expected < 7.7
     assert swing_period(world, 40.0) == pytest.approx(expected, rel=0.02)
 

@@ -10,11 +10,14 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode, SyncVectorEnv, VectorEnv
 
 import slung_env  # noqa: F401  (registers the ids)
+from slung_env.damping import DampingController, DampingGains
 from slung_env.env import DomainRandomization, SlungLoadEnv
 from slung_env.wrappers import (
+    PREVIEW_TIMES,
     VectorLearnerObservation,
     VectorReferenceOffsetAction,
     learner_env,
+    learner_observation,
     learner_vector_env,
     offset_command,
     relative_observation,
@@ -71,15 +74,23 @@ def test_the_mappings_take_a_batch_and_give_each_row_its_single_result():
     batch["time"] = rng.uniform(0.0, 60.0, (n, 1))
     batch["reference_position"] = rng.normal(0.0, 20.0, (n, 4, 3))
     actions = rng.uniform(-1.5, 1.5, (n, 3))
+    gains = DampingGains(0.5, 0.5, 0.25)
     for task in env.tasks:
         commands = offset_command(batch, task, actions, 2.0)
+        damped = offset_command(batch, task, actions, 2.0, gains)
         relative = relative_observation(batch, task)
-        assert commands.shape == (n, 9)
+        learner = learner_observation(batch, task, actions)
+        assert commands.shape == damped.shape == (n, 9)
         for i in range(n):
             row = {k: v[i] for k, v in batch.items()}
             np.testing.assert_array_equal(commands[i], offset_command(row, task, actions[i], 2.0))
+            np.testing.assert_array_equal(
+                damped[i], offset_command(row, task, actions[i], 2.0, gains)
+            )
             for key, value in relative_observation(row, task).items():
                 np.testing.assert_array_equal(relative[key][i], value)
+            for key, value in learner_observation(row, task, actions[i]).items():
+                np.testing.assert_array_equal(learner[key][i], value)
     with pytest.raises(ValueError, match=r"action: expected 3 finite numbers in \[-1, 1\] per env"):
         offset_command(batch, env.task, actions[:, :2])
     with pytest.raises(ValueError, match="action: expected 3 finite"):
@@ -157,13 +168,57 @@ def test_the_vector_action_groups_envs_by_task_one_reference_call_per_task():
     assert _CountingTask.calls == 1
 
 
+def test_the_learner_observation_previews_the_planners_horizon_and_keeps_the_last_action():
+    env = learner_env(SlungLoadEnv("circle", observation_mode="synthetic"), damping=None)
+    learner = env.env.env  # under FlattenObservation and DtypeObservation
+    space = learner.observation_space
+    obs, _ = env.reset(seed=3)
+    d = gym.spaces.unflatten(space, obs.astype(np.float64))
+    np.testing.assert_array_equal(d["previous_action"], 0.0)
+    np.testing.assert_allclose(d["preview_position"][0], 0.0, atol=1e-5)  # relative, now
+    for _ in range(12):
+        action = np.array([0.4, -2.0, 0.1], dtype=np.float32)
+        obs, *_ = env.step(action)
+    d = gym.spaces.unflatten(space, obs.astype(np.float64))
+    np.testing.assert_allclose(d["previous_action"], [0.4, -1.0, 0.1], rtol=1e-6)  # clipped
+    task = env.unwrapped.task
+    t = 12 * 0.1  # [s] twelve steps of 0.1 s
+    assert d["time"][0] * task.episode_length == pytest.approx(t)
+    ref = task.load_reference(t + PREVIEW_TIMES)
+    assert PREVIEW_TIMES[-1] == 12.0  # the planners' horizon: 120 knots of 0.1 s
+    now = task.load_reference(t).position
+    np.testing.assert_allclose(d["preview_position"], ref.position - now, atol=1e-4)
+    np.testing.assert_allclose(d["preview_acceleration"], ref.acceleration, atol=1e-6)
+    obs, _ = env.reset(seed=4)
+    d = gym.spaces.unflatten(space, obs.astype(np.float64))
+    np.testing.assert_array_equal(d["previous_action"], 0.0)
+
+
+def test_a_zero_residual_on_the_damping_base_is_the_damping_law():
+    gains = DampingGains(0.5, 0.5, 0.25)
+    env = SlungLoadEnv("waypoint", observation_mode="synthetic")
+    wrapped = learner_env(SlungLoadEnv("waypoint", observation_mode="synthetic"), damping=gains)
+    law = DampingController(*gains.as_tuple())
+    obs, info = env.reset(seed=2)
+    wrapped.reset(seed=2)
+    law.reset(env.task, obs, info)
+    for _ in range(60):
+        obs, reward, *_, info = env.step(law.act(obs, info))
+        _, reward_wrapped, *_ = wrapped.step(np.zeros(3, dtype=np.float32))
+        assert reward_wrapped == reward  # the same commands flown, bit for bit
+    with pytest.raises(ValueError, match="velocity_gain: must be a finite number"):
+        learner_env(SlungLoadEnv("hover"), damping={"position_gain": 0.5, "velocity_gain": -1})
+
+
+@pytest.mark.parametrize("damping", [None, DampingGains(0.5, 0.5, 0.25)], ids=["reference", "law"])
 @pytest.mark.parametrize("mode", [AutoresetMode.SAME_STEP, AutoresetMode.NEXT_STEP])
-def test_vector_wrappers_give_each_env_what_learner_env_gives_it_through_autoresets(mode):
+def test_vector_wrappers_give_each_env_what_learner_env_gives_it_through_autoresets(mode, damping):
     singles = SyncVectorEnv(
-        [lambda kw=kw: learner_env(_single(kw), SCALE) for kw in ENV_KWARGS], autoreset_mode=mode
+        [lambda kw=kw: learner_env(_single(kw), SCALE, damping) for kw in ENV_KWARGS],
+        autoreset_mode=mode,
     )
     batch = SyncVectorEnv([lambda kw=kw: _single(kw) for kw in ENV_KWARGS], autoreset_mode=mode)
-    vector = learner_vector_env(batch, SCALE)
+    vector = learner_vector_env(batch, SCALE, damping)
     assert vector.single_observation_space == singles.single_observation_space
     assert vector.single_action_space == singles.single_action_space
     assert vector.observation_space == singles.observation_space

@@ -157,11 +157,14 @@ def test_plot_dt_study(tmp_path):
 
 def test_plot_learning_curve(tmp_path):
     steps = np.linspace(0.0, 6e5, 7)
-    evaluations = [{"timesteps": s, "mean_return": -5000 / (1 + s / 1e5)} for s in steps]
-    path = figures.plot_learning_curve(evaluations, tmp_path / "lc.png", {"reference": -3000.0})
+    per_maneuver = [{"timesteps": s, "cost": {"hover": 5000 / (1 + s / 1e5), "circle": 900.0}}
+                    for s in steps]  # fmt: skip
+    path = figures.plot_learning_curve(per_maneuver, tmp_path / "lc.png", {"reference": 3000.0})
     assert_png(path, (8, 4.8))
+    older = [{"timesteps": s, "mean_return": -5000 / (1 + s / 1e5)} for s in steps]  # one line
+    assert_png(figures.plot_learning_curve(older, tmp_path / "lc2.png"))
     assert_png(figures.plot_learning_curve([], tmp_path / "lc0.png"))
-    assert_png(figures.plot_learning_curve([], tmp_path / "lc1.png", {"reference": -1.0}))
+    assert_png(figures.plot_learning_curve([], tmp_path / "lc1.png", {"reference": 1.0}))
 
 
 @pytest.mark.parametrize(

@@ -334,7 +334,7 @@ def test_every_condition_reaches_the_episode_and_the_report(tmp_path):
 
 
 def test_the_evaluation_package_imports_neither_planners_nor_agents():
-    """DESIGN.md layering: controllers and benchmarks come through entry points only."""
+    """docs/design.md#layers: controllers and benchmarks come through entry points only."""
     names = ("cli", "runner", "report", "study", "metrics", "store", "trace", "figures", "bench")
     modules = ", ".join(f"slung_env.evaluation.{m}" for m in names)
     code = (
