@@ -13,7 +13,8 @@ controllers' Task keeps the nominal 4.4 kg and 14 m).
 Spreads (`summarize`): a learner's score per maneuver and condition is the mean over the
 held-out seeds of each of its training seeds, then the mean and a 95% t-interval over the
 training seeds; a baseline's is the mean and 95% t-interval over the held-out seeds. The
-summary goes to `out/summary.json`, the figure to `out/comparison.png`.
+summary goes to `out/summary.json` (and as markdown tables, `markdown_tables`, to
+`out/summary.md`), the figure to `out/comparison.png`.
 
     slung-compare-learners --out runs/compare --learner distilled=runs/distilled-s0 ...
 """
@@ -167,8 +168,36 @@ def compare(
         "results": summarize(rows_by_arm, learner_arms),
     }
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
+    atomic_write_text(out / "summary.md", markdown_tables(summary))
     plot_comparison(summary, out / "comparison.png")
     return summary
+
+
+ORDER = ("vi-ddp", "distilled", "ppo", "damping", "reference")  # the tables' column order
+
+
+def markdown_tables(summary: dict) -> str:
+    """One markdown table per condition: maneuvers x controllers, each cell the eq. 67 cost
+    mean +- 95% half width, then the horizontal RMS error [ft]."""
+    parts = []
+    for cond, cells in summary["results"].items():
+        names = sorted({c for cell in cells.values() for c in cell},
+                       key=lambda c: (ORDER.index(c) if c in ORDER else len(ORDER), c))  # fmt: skip
+        lines = [f"**{cond}**", "", "| maneuver | " + " | ".join(names) + " |",
+                 "|---|" + "---:|" * len(names)]  # fmt: skip
+        for maneuver, cell in cells.items():
+            row = []
+            for name in names:
+                v = cell.get(name)
+                if v is None:
+                    row.append("-")
+                    continue
+                failed = f", {v['failed']} failed" if v["failed"] else ""
+                row.append(f"{v['cost'][0]:,.0f} ± {v['cost'][1]:,.0f} "
+                           f"({v['rmse_xy_ft'][0]:.2f} ft{failed})")  # fmt: skip
+            lines.append(f"| {maneuver} | " + " | ".join(row) + " |")
+        parts.append("\n".join(lines))
+    return "\n\n".join(parts) + "\n"
 
 
 def plot_comparison(summary: dict, path: Path) -> None:
@@ -200,6 +229,52 @@ def plot_comparison(summary: dict, path: Path) -> None:
     save_figure(fig, path, dpi=110)
 
 
+def plot_learning_curves(
+    distilled: Sequence[Path], ppo_runs: Sequence[Path], summary: dict, path: Path
+) -> None:
+    """Learning curves over training seeds: DAgger's validation cost against the labelled
+    states (each `slung-distill` directory's policy.json), PPO's evaluation cost against the
+    steps (each `slung-train` run's evaluations.json), per maneuver; the held-out nominal
+    costs of vi-ddp, damping and reference from `summary` as dashed lines."""
+    from agents.distilled import MLPPolicy
+    from slung_env.plotting import pyplot, save_figure
+
+    plt = pyplot()
+    fig, axes = plt.subplots(2, len(MANEUVERS), figsize=(4.0 * len(MANEUVERS), 6.4),
+                             squeeze=False)  # fmt: skip
+    nominal = summary["results"].get("nominal", {})
+    for j, maneuver in enumerate(MANEUVERS):
+        top, bottom = axes[0][j], axes[1][j]
+        for k, folder in enumerate(distilled):
+            curve = MLPPolicy.load(folder).record.get("iterations", [])
+            x = [it["states"] for it in curve]
+            top.plot(x, [it["validation_cost"][maneuver] for it in curve], "o-", ms=3, lw=1,
+                     color="C0", alpha=0.7, label="distilled, per training seed" if k == 0
+                     else None)  # fmt: skip
+        for k, run in enumerate(ppo_runs):
+            evaluations = json.loads((Path(run) / "evaluations.json").read_text())
+            points = sorted((e["timesteps"], e["cost"][maneuver]) for e in evaluations)
+            bottom.plot(*zip(*points, strict=True), "o-", ms=3, lw=1, color="C1",
+                        label="ppo" if k == 0 else None)  # fmt: skip
+        for ax in (top, bottom):
+            for name, style in (("vi-ddp", "C2"), ("damping", "C3"), ("reference", "C7")):
+                cell = nominal.get(maneuver, {}).get(name)
+                if cell:
+                    ax.axhline(cell["cost"][0], color=style, ls="--", lw=1.2,
+                               label=f"{name} (held-out)")  # fmt: skip
+            ax.set_yscale("log")
+            ax.grid(alpha=0.3, which="both")
+        top.set_title(maneuver)
+        top.set_xlabel("labelled states (DAgger)")
+        bottom.set_xlabel("environment steps (PPO)")
+    axes[0][0].set_ylabel("eq. 67 cost, validation seeds")
+    axes[1][0].set_ylabel("eq. 67 cost, validation seeds")
+    axes[0][-1].legend(fontsize=7)
+    axes[1][-1].legend(fontsize=7)
+    fig.tight_layout()
+    save_figure(fig, path, dpi=110)
+
+
 def _learner_argument(text: str) -> tuple[str, Path]:
     name, sep, folder = text.partition("=")
     if not sep or not name or not folder:
@@ -227,12 +302,8 @@ def main(argv: list[str] | None = None) -> int:
                           workers=args.workers)  # fmt: skip
     except ValueError as err:
         parser.error(str(err))
-    for cond, cells in summary["results"].items():
-        print(f"\n{cond}")
-        for maneuver, cell in cells.items():
-            line = ", ".join(f"{c} {v['cost'][0]:.0f}+-{v['cost'][1]:.0f}" for c, v in cell.items())
-            print(f"  {maneuver}: {line}")
-    print(f"\nwrote {args.out / 'summary.json'} and {args.out / 'comparison.png'}")
+    print(markdown_tables(summary))
+    print(f"wrote {args.out / 'summary.json'}, summary.md and comparison.png")
     return 0
 
 

@@ -147,7 +147,8 @@ class PPOController(ControllerBase):
         """What `slung-eval report` shows about this policy: its training configuration and
         learning curve (evaluations.json of the run directory, if present)."""
         info: dict[str, Any] = {"policy_dir": str(self.policy_dir)}
-        for name, key in (("config.json", "config"), ("evaluations.json", "evaluations")):
+        for name, key in (("config.json", "config"), ("evaluations.json", "evaluations"),
+                          ("best.json", "best")):  # fmt: skip
             path = self.policy_dir / name
             if path.is_file():
                 info[key] = json.loads(path.read_text())
@@ -157,8 +158,12 @@ class PPOController(ControllerBase):
             info["summary"] = (
                 f"{config.get('algorithm', '?').upper()}, {config.get('timesteps', 0):,} steps "
                 f"on {', '.join(config.get('maneuvers', []))} ({config.get('observation_mode')} "
-                f"sensing, domain randomization {randomized})"
+                f"sensing, domain randomization {randomized}, action: an offset on "
+                f"{config.get('action_base', 'reference')})"
             )
+            if "best" in info:  # an early-stopped model: the best evaluation of the run
+                info["summary"] += (f"; early-stopped at step {info['best']['timesteps']:,} "
+                                    "(its lowest validation cost)")  # fmt: skip
         return info
 
     def _reset_impl(self, task: Task, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:

@@ -104,6 +104,10 @@ class TrainConfig:
     # initial log std of the Gaussian policy: std 0.37 of the [-1, 1] action (about 1.8 m of
     # commanded offset); the default std 1 made the first 80k steps get worse (README)
     log_std_init: float = -1.0
+    # [steps] PPO: the actor is frozen for the first critic_warmup steps, so that the critic
+    # learns the base law's values before its advantages move the policy (residual RL's
+    # burn-in, Johannink et al. 2019); 0: off
+    critic_warmup: int = 0
 
     def __post_init__(self) -> None:
         if self.algorithm not in ("ppo", "sac"):
@@ -131,6 +135,12 @@ class TrainConfig:
                 or not (np.isfinite(value) and low <= value <= high)
             ):
                 raise ValueError(f"{name}: must be a number in [{low}, {high}], got {value!r}")
+        if (
+            isinstance(self.critic_warmup, bool)
+            or not isinstance(self.critic_warmup, int)
+            or (self.critic_warmup < 0)
+        ):
+            raise ValueError(f"critic_warmup: must be an integer >= 0, got {self.critic_warmup!r}")
         if not self.net_arch or any(
             isinstance(w, bool) or not isinstance(w, int) or w < 1 for w in self.net_arch
         ):
@@ -278,7 +288,11 @@ def _algorithm(config: TrainConfig, env, run: Path):
             env,
             n_steps=config.n_steps,
             batch_size=config.batch_size,
+            n_epochs=config.n_epochs,
             gae_lambda=config.gae_lambda,
+            clip_range=config.clip_range,
+            ent_coef=config.ent_coef,
+            max_grad_norm=config.max_grad_norm,
             **common,
         )
     return SAC("MlpPolicy", env, batch_size=config.batch_size, **common)
@@ -360,6 +374,15 @@ def train(
             self.last_eval = done - done % config.eval_every
             self.last_checkpoint = done - done % config.checkpoint_every
 
+        def _on_rollout_end(self) -> None:  # before the update that this rollout feeds
+            if config.algorithm == "ppo":
+                frozen = self.model.num_timesteps <= config.critic_warmup
+                policy = self.model.policy
+                actor = [*policy.mlp_extractor.policy_net.parameters(),
+                         *policy.action_net.parameters(), policy.log_std]  # fmt: skip
+                for parameter in actor:
+                    parameter.requires_grad_(not frozen)
+
         def _on_step(self) -> bool:
             bar.update(self.model.num_timesteps - bar.n)
             steps = self.model.num_timesteps
@@ -438,6 +461,7 @@ HYPERPARAMETERS = (  # (TrainConfig field, type, help): CLI flags and config-fil
     ("net_arch", int, "hidden layer widths, e.g. --net-arch 128 128"),
     ("log_std_init", float, "initial log std of the Gaussian policy (PPO)"),
     ("action_scale", float, "offset per unit action [m]"),
+    ("critic_warmup", int, "PPO: steps with the actor frozen while the critic learns"),
 )
 
 

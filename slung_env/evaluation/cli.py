@@ -41,6 +41,7 @@ def _run_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--turbulence", nargs="+", metavar="LEVEL")
     p.add_argument("--planner-dt", nargs="+", dest="planner_dt", metavar="S|default")
     p.add_argument("--latency", nargs="+", metavar="off|measured|S")
+    p.add_argument("--randomization", nargs="+", metavar="off|mass_length")
     p.add_argument("--duration", type=float, help="shorten every maneuver to this many seconds")
     p.add_argument("--camera-scale", type=int, dest="camera_scale", help="render every n-th px")
     _common_run_flags(p)

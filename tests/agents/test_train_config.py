@@ -75,3 +75,37 @@ def test_a_bad_config_file_is_named(tmp_path, captured, capsys):
     with pytest.raises(SystemExit):
         train_module.main(["--out", str(tmp_path), "--config", str(tmp_path / "missing.json")])
     assert "cannot be read" in capsys.readouterr().err
+
+
+def test_hyperparameters_reach_ppo_and_the_warm_up_freezes_only_the_actor(tmp_path, monkeypatch):
+    import torch
+
+    made = []
+    real = train_module._algorithm
+
+    def capture(config, env, run):
+        model = real(config, env, run)
+        actor = [*model.policy.mlp_extractor.policy_net.parameters(),
+                 *model.policy.action_net.parameters(), model.policy.log_std]  # fmt: skip
+        critic = [*model.policy.mlp_extractor.value_net.parameters(),
+                  *model.policy.value_net.parameters()]  # fmt: skip
+        made.append((model, [p.detach().clone() for p in actor], actor,
+                     [p.detach().clone() for p in critic], critic))  # fmt: skip
+        return model
+
+    monkeypatch.setattr(train_module, "_algorithm", capture)
+    config = TrainConfig(num_envs=4, n_steps=64, batch_size=128, n_epochs=3, clip_range=0.1,
+                         ent_coef=0.01, max_grad_norm=0.7, timesteps=512, maneuvers=("hover",),
+                         eval_every=10**6, checkpoint_every=10**6, eval_episodes=1,
+                         critic_warmup=512)  # fmt: skip
+    train_module.train(config, tmp_path, progress=False, evaluations_on=False)
+    model, actor_before, actor, critic_before, critic = made[0]
+    assert (model.n_epochs, model.batch_size, model.ent_coef, model.max_grad_norm) == (
+        3,
+        128,
+        0.01,
+        0.7,
+    )
+    assert model.clip_range(1.0) == 0.1
+    assert all(torch.equal(a, b) for a, b in zip(actor_before, actor, strict=True))
+    assert not all(torch.equal(a, b) for a, b in zip(critic_before, critic, strict=True))

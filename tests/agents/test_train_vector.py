@@ -14,7 +14,7 @@ from slung_env.vector_env import SlungLoadVectorEnv
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*precision lowered:UserWarning")
 
-SYNC = TrainConfig(num_envs=3, vector_backend="sync", maneuvers=("hover", "circle"))
+SYNC = TrainConfig(num_envs=3, vector_backend="sync", maneuvers=("hover", "circle"), batch_size=128)
 
 
 def test_the_sync_backend_is_the_learner_env_n_times_in_same_step_mode():
@@ -32,11 +32,13 @@ def test_the_sync_backend_is_the_learner_env_n_times_in_same_step_mode():
 
 
 def test_native_is_the_default_batch_and_equals_the_sync_one():
-    config = TrainConfig(num_envs=2, maneuvers=("hover", "circle"))
+    config = TrainConfig(num_envs=2, maneuvers=("hover", "circle"), batch_size=128)
     assert config.vector_backend == "native"
     native = make_training_env(config)
     sync = make_training_env(
-        TrainConfig(num_envs=2, maneuvers=("hover", "circle"), vector_backend="sync")
+        TrainConfig(
+            num_envs=2, maneuvers=("hover", "circle"), vector_backend="sync", batch_size=128
+        )
     )
     assert type(native.unwrapped) is SlungLoadVectorEnv
     assert native.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
@@ -50,7 +52,9 @@ def test_native_is_the_default_batch_and_equals_the_sync_one():
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-5)
         np.testing.assert_allclose(ra, rb, rtol=1e-9)
     # the native batch does not render frames: the camera mode takes the sync one
-    camera = TrainConfig(num_envs=2, maneuvers=("hover",), observation_mode="camera")
+    camera = TrainConfig(
+        num_envs=2, maneuvers=("hover",), observation_mode="camera", batch_size=128
+    )
     assert type(make_training_env(camera).unwrapped) is SyncVectorEnv
 
 

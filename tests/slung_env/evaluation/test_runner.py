@@ -224,6 +224,8 @@ def test_a_failing_controller_is_a_failed_episode_not_a_crashed_study(tmp_path, 
          "latency: expected 'off', 'measured' or seconds"),
         (["--controllers", "reference", "--maneuvers", "hover", "--navigation-errors", "maybe"],
          "navigation_errors: expected true/false"),
+        (["--controllers", "reference", "--maneuvers", "hover", "--randomization", "wild"],
+         "randomization: unknown value 'wild'; allowed: off, mass_length"),
         (["--maneuvers", "hover"], "--controllers: needed"),
         (["--study", "paper", "--seeds", "3"], "--seeds: give either --study or the matrix"),
         (["--study", "nonexistent.toml"], "neither a file nor a built-in study"),
@@ -331,6 +333,25 @@ def test_every_condition_reaches_the_episode_and_the_report(tmp_path):
     assert "VI vs Euler: the dt study" in report
     csv_lines = (tmp_path / "report" / "episodes.csv").read_text().splitlines()
     assert len(csv_lines) == 13 and csv_lines[0].startswith("key,controller,maneuver,seed")
+
+
+def test_the_randomization_condition_draws_the_load_and_line_per_episode(tmp_path):
+    from slung_env.evaluation.runner import make_env
+    from slung_env.evaluation.study import RANDOMIZATIONS
+
+    study = _study(controllers=["reference"], seeds=[0, 1], randomization=["off", "mass_length"])
+    study = parse_study({**study.to_dict(), "duration": 12.0})
+    specs = study.episodes()
+    assert sorted({s.randomization for s in specs}) == ["mass_length", "off"]
+    randomized = next(s for s in specs if s.randomization == "mass_length")
+    assert make_env(randomized).randomization == RANDOMIZATIONS["mass_length"]
+    run_study(study, tmp_path, backend="serial", progress=False)
+    rows = list(RunDirectory(tmp_path).rows())
+    costs = {(r["seed"], r["randomization"]): r["cost"] for r in rows}
+    # nominal: the follower ignores the observation, both seeds fly one world; randomized:
+    # each seed draws its own mass and length
+    assert costs[(0, "off")] == costs[(1, "off")]
+    assert len({costs[(0, "mass_length")], costs[(1, "mass_length")], costs[(0, "off")]}) == 3
 
 
 def test_the_evaluation_package_imports_neither_planners_nor_agents():
