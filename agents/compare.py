@@ -132,6 +132,11 @@ def _score(rows: list[dict], groups: list[list[dict]]) -> dict[str, Any]:
             values = np.array([r[metric] for r in rows if metric in r])
         out[metric] = list(_interval(values)) if values.size else [float("nan"), float("nan")]
     out["training_seeds"] = len(groups) if len(groups) > 1 else None
+    if len(groups) > 1:  # each training seed's mean cost, in the order of its arms
+        out["per_training_seed"] = [
+            float(np.mean([r["cost"] for r in g if "cost" in r])) if any("cost" in r for r in g)
+            else float("nan") for g in groups
+        ]  # fmt: skip
     return out
 
 

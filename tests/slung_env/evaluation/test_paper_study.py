@@ -12,9 +12,9 @@ from slung_env.evaluation.cli import main
 def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert main(["--no-progress"]) == 0  # `slung-eval`: the paper study into results/
-    assert "55 episodes, 0 were done, ran 55, 0 failed" in capsys.readouterr().out
+    assert "64 episodes, 0 were done, ran 64, 0 failed" in capsys.readouterr().out
     rows = [json.loads(line) for line in open("results/episodes.jsonl")]
-    assert len(rows) == 55 and all(r["completed"] for r in rows)
+    assert len(rows) == 64 and all(r["completed"] for r in rows)
 
     def metric(name, **where):
         values = [r[name] for r in rows if all(r[k] == v for k, v in where.items())]
@@ -30,12 +30,19 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
     assert metric("steady_max_ft", controller="vi-ddp", observation_mode="true",
                   maneuver="hover") < 0.1  # fmt: skip
     for maneuver in ("hover", "waypoint", "circle"):
-        costs = {c: metric("cost", controller=c, maneuver=maneuver, **camera)
-                 for c in ("vi-ddp", "euler-ddp", "ppo", "damping", "reference")}  # fmt: skip
+        costs = {c: metric("cost", controller=c, maneuver=maneuver, **camera) for c in
+                 ("vi-ddp", "euler-ddp", "distilled", "ppo", "damping", "reference")}  # fmt: skip
         assert costs["vi-ddp"] < costs["ppo"] < costs["reference"], (maneuver, costs)
-        # the classical law beats the shipped PPO (measured: 0.38-0.46 of its cost, 3 seeds)
-        assert costs["damping"] < costs["ppo"], (maneuver, costs)
         assert costs["vi-ddp"] < costs["euler-ddp"], (maneuver, costs)
+        # the distilled planner flies like VI-DDP in the camera pipeline it never trained in
+        # (measured 0.999-1.005 of its cost; 2% is the spread of 3 seeds' means)
+        assert costs["distilled"] < 1.02 * costs["vi-ddp"], (maneuver, costs)
+    # where planning ahead pays, damping stays >= 4.5x VI-DDP; PPO, its residual, is between
+    # (measured: way-point 2,427 against the law's 3,091, circle 3,218 against 3,339)
+    for maneuver in ("waypoint", "circle"):
+        law = metric("cost", controller="damping", maneuver=maneuver, **camera)
+        assert law > 4.5 * metric("cost", controller="vi-ddp", maneuver=maneuver, **camera)
+        assert metric("cost", controller="ppo", maneuver=maneuver, **camera) < law
     # the dt study: Euler-DDP's tracking degrades with the knot spacing, VI-DDP's hardly
     dt = {c: [metric("rmse_xy_ft", controller=c, planner_dt=d) for d in (0.05, 0.1, 0.2, 0.3)]
           for c in ("vi-ddp", "euler-ddp")}  # fmt: skip
@@ -46,4 +53,4 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
     assert "VI vs Euler: the dt study" in report and "learning_curve_ppo.png" in report
     # run again: the study is done, nothing reruns
     assert main(["--no-progress", "--no-report"]) == 0
-    assert "resumed; 55 episodes, 55 were done, ran 0" in capsys.readouterr().out
+    assert "resumed; 64 episodes, 64 were done, ran 0" in capsys.readouterr().out
