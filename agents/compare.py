@@ -4,7 +4,8 @@ follower on held-out seeds, with confidence intervals over the learners' trainin
 Every episode runs through `slung-eval`'s machinery (`slung_env.evaluation.runner.run_study`:
 the same episode loop, metrics, run-directory lock and resume): one study for the baselines
 (`BASELINES`) and one per learner policy directory (`--learner NAME=DIR ...`, e.g. the five
-training seeds of `distilled`), each in its own run directory under `--out`. Episodes:
+training seeds of `distilled`), each in its own run directory under `--out` (named after the
+policy directory, so that rerunning with more policies resumes the others). Episodes:
 synthetic sensing with navigation errors, held-out seeds 1000-1009 (never trained or tuned
 on), every maneuver, under three conditions (`CONDITIONS`): nominal; 5 m/s wind with light
 Dryden turbulence; the load's mass and the line's length randomized (2.5-6 kg, 12-16 m; the
@@ -158,8 +159,11 @@ def compare(
                                       duration=duration)  # fmt: skip
     learner_arms: dict[str, list[str]] = {}
     for name, dirs in learners.items():
-        for i, folder in enumerate(dirs):
-            arm = f"{name}-{i}"
+        for folder in dirs:
+            arm = f"{name}-{Path(folder).resolve().name}"  # one run directory per policy
+            if arm in arms:
+                raise ValueError(f"learner: two {name} policy directories named "
+                                 f"{Path(folder).name!r}; give them distinct names")  # fmt: skip
             options = {name: {"policy_dir": str(Path(folder).resolve())}}
             arms[arm] = arm_study(arm, [name], options, conditions, seeds, duration=duration)
             learner_arms.setdefault(name, []).append(arm)
@@ -270,6 +274,8 @@ def plot_learning_curves(
             ax.set_yscale("log")
             ax.grid(alpha=0.3, which="both")
         top.set_title(maneuver)
+        for ax in (top, bottom):
+            ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
         top.set_xlabel("labelled states (DAgger)")
         bottom.set_xlabel("environment steps (PPO)")
     axes[0][0].set_ylabel("eq. 67 cost, validation seeds")

@@ -69,3 +69,10 @@ def test_a_small_comparison_runs_resumes_and_writes_its_summary_and_figure(tmp_p
     cell = first["results"]["mass, length"]["circle"]
     assert set(cell) == {"damping", "reference"} and cell["damping"]["failed"] == 0
     assert compare(tmp_path, {}, **kwargs) == first  # resumed: nothing runs again
+
+
+def test_two_policies_with_one_directory_name_are_refused_before_anything_runs(tmp_path):
+    with pytest.raises(ValueError, match=r"learner: two distilled policy directories named 'p'"):
+        compare(tmp_path / "out", {"distilled": [tmp_path / "a" / "p", tmp_path / "b" / "p"]},
+                progress=False)  # fmt: skip
+    assert not (tmp_path / "out" / "baselines").exists()
