@@ -149,8 +149,10 @@ def test_a_killed_run_resumes_without_loss_or_duplicates(tmp_path):
 
 
 def test_ctrl_c_stops_the_worker_pool_and_keeps_what_finished(tmp_path):
+    # 16 episodes of 20 s (about 10 s of work on 2 quiet cores), so that the signal arrives
+    # while most are still to run: with 8 of 6 s a quiet CI machine finished them all first
     args = ["run", "--controllers", "reference", "vi-ddp", "--maneuvers", "hover", "--seeds",
-            "0-3", "--duration", "6", "--observation-mode", "synthetic", "--workers", "2",
+            "0-7", "--duration", "20", "--observation-mode", "synthetic", "--workers", "2",
             "--no-report", "--no-progress", "--out", str(tmp_path)]  # fmt: skip
     episodes = tmp_path / EPISODES
     proc = _run_until_rows(args, episodes, 1)
@@ -158,9 +160,9 @@ def test_ctrl_c_stops_the_worker_pool_and_keeps_what_finished(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "rerun the same command to resume" in err, err
     done = episodes.read_bytes().count(b"\n")
-    assert 1 <= done < 8
+    assert 1 <= done < 16
     assert main(args) == 0
-    assert len(_table(tmp_path)) == 8
+    assert len(_table(tmp_path)) == 16
 
 
 def test_a_torn_last_row_is_cut_off_and_the_episode_rerun(tmp_path):
@@ -184,8 +186,11 @@ def test_memory_does_not_grow_with_the_number_of_episodes(tmp_path):
         peaks.append(tracemalloc.get_traced_memory()[1])
         tracemalloc.stop()
         assert len(_table(tmp_path / f"n{n}")) == n
-    # 10x the episodes: the same peak, up to the plan's few hundred bytes per episode
-    assert peaks[1] < peaks[0] + 45 * 2000, peaks
+    # 10x the episodes: the same peak up to per-episode bookkeeping (the plan, the keys):
+    # 0.26 kB per episode measured here, 2.1 kB on a CI run, where cyclic garbage not yet
+    # collected adds to the peak. A trace held per episode (21 columns of 11 samples: 4.3 kB
+    # of data, 6.6 kB with the arrays' headers) would exceed 3 kB per episode twice over.
+    assert peaks[1] < peaks[0] + 45 * 3000, peaks
 
 
 def test_a_failing_controller_is_a_failed_episode_not_a_crashed_study(tmp_path, monkeypatch):
