@@ -118,7 +118,12 @@ def test_ray_backend_gives_the_same_results(tmp_path):
 def _run_until_rows(args: list[str], episodes: Path, rows: int) -> subprocess.Popen:
     """Start `slung-eval args` in a subprocess; return once `episodes` holds `rows` rows."""
     cmd = [sys.executable, "-m", "slung_env.evaluation.cli", *args]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    # Ctrl-C as a terminal gives it: a shell without job control starts background jobs (a CI
+    # script run with `&`) with SIGINT ignored, which children inherit, and Python then
+    # installs no KeyboardInterrupt handler; restore the default before the exec
+    default_sigint = lambda: signal.signal(signal.SIGINT, signal.SIG_DFL)  # noqa: E731
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_sigint)  # fmt: skip
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and proc.poll() is None:
         if episodes.is_file() and episodes.read_bytes().count(b"\n") >= rows:
@@ -149,10 +154,8 @@ def test_a_killed_run_resumes_without_loss_or_duplicates(tmp_path):
 
 
 def test_ctrl_c_stops_the_worker_pool_and_keeps_what_finished(tmp_path):
-    # 16 episodes of 20 s (about 10 s of work on 2 quiet cores), so that the signal arrives
-    # while most are still to run: with 8 of 6 s a quiet CI machine finished them all first
     args = ["run", "--controllers", "reference", "vi-ddp", "--maneuvers", "hover", "--seeds",
-            "0-7", "--duration", "20", "--observation-mode", "synthetic", "--workers", "2",
+            "0-3", "--duration", "6", "--observation-mode", "synthetic", "--workers", "2",
             "--no-report", "--no-progress", "--out", str(tmp_path)]  # fmt: skip
     episodes = tmp_path / EPISODES
     proc = _run_until_rows(args, episodes, 1)
@@ -160,9 +163,9 @@ def test_ctrl_c_stops_the_worker_pool_and_keeps_what_finished(tmp_path):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "rerun the same command to resume" in err, err
     done = episodes.read_bytes().count(b"\n")
-    assert 1 <= done < 16
+    assert 1 <= done < 8
     assert main(args) == 0
-    assert len(_table(tmp_path)) == 16
+    assert len(_table(tmp_path)) == 8
 
 
 def test_a_torn_last_row_is_cut_off_and_the_episode_rerun(tmp_path):
