@@ -33,6 +33,7 @@ from slung_env.damping import load_gains
 from slung_env.env import SlungLoadEnv
 from slung_env.maneuvers import Task
 from slung_env.wrappers import (
+    OFFSET_SCALE,
     LearnerObservation,
     ReferenceOffsetAction,
     damping_gains,
@@ -139,7 +140,7 @@ class PPOController(ControllerBase):
                 raise ValueError(f"policy: {stats} is not readable ({err}) {TRUSTED}") from err
         base = self.config.get("action_base", "reference")
         self.damping = damping_gains(load_gains() if base == "damping" else None)
-        self.scale = float(self.config.get("action_scale", 5.0))
+        self.scale = float(self.config.get("action_scale", OFFSET_SCALE))
         self.deterministic = bool(deterministic)
         self._previous = np.zeros(3)
 

@@ -64,15 +64,29 @@ def suggest(trial, base: TrainConfig) -> TrainConfig:
     )
 
 
-def tuning_cost(model, config: TrainConfig, episodes: int = TUNING_EPISODES) -> float:
-    """Mean eq. 67 cost over the run's maneuvers on the tuning seeds (failed episodes count
-    with their cost and the env's failure penalty)."""
-    policy = model_policy(model, model.get_vec_normalize_env())
+def tuning_cost(policy, config: TrainConfig, episodes: int = TUNING_EPISODES) -> float:
+    """Mean eq. 67 cost of `policy` (`agents.train.model_policy`) over the run's maneuvers on
+    the tuning seeds (failed episodes count with their cost and the env's failure penalty)."""
     costs = [
         fly_policy(policy, config, m, episodes, TUNING_SEED_OFFSET)["cost"]
         for m in config.maneuvers
     ]
     return float(np.mean(costs))
+
+
+def run_policy(run: Path, config: TrainConfig):
+    """The deterministic policy of a finished `slung-train` run directory (its model.zip with
+    its vecnormalize.pkl when `config.normalize`)."""
+    import pickle
+
+    from stable_baselines3 import PPO
+
+    model = PPO.load(str(run / "model.zip"), device="cpu")
+    normalizer = None
+    if config.normalize:
+        with open(run / "vecnormalize.pkl", "rb") as f:
+            normalizer = pickle.load(f)
+    return model_policy(model, normalizer)
 
 
 def run_study(out: Path, trials: int, base: TrainConfig, seed: int = 0, progress: bool = True):
@@ -101,12 +115,9 @@ def run_study(out: Path, trials: int, base: TrainConfig, seed: int = 0, progress
             for k in range(1, 4):
                 done = config.timesteps if k == 3 else k * stage
                 staged = replace(config, timesteps=done)
-                train(staged, work, progress=False)
-                from stable_baselines3 import PPO
-
-                model = PPO.load(str(work / "model.zip"), device="cpu")
-                normalized = _with_normalizer(model, work, staged)
-                cost = tuning_cost(normalized, staged)
+                # scored on the tuning seeds below, not by train's own evaluations
+                train(staged, work, progress=False, evaluations_on=False)
+                cost = tuning_cost(run_policy(work, staged), staged)
                 trial.report(cost, k)
                 if k < 3 and trial.should_prune():
                     raise optuna.TrialPruned()
@@ -123,19 +134,6 @@ def run_study(out: Path, trials: int, base: TrainConfig, seed: int = 0, progress
             "tuning_cost": study.best_value, "trial": study.best_trial.number}  # fmt: skip
     atomic_write_text(out / "best.json", json.dumps(best, indent=1) + "\n")
     return study
-
-
-def _with_normalizer(model, run: Path, config: TrainConfig):
-    """`model` with the run's VecNormalize statistics attached (for `model_policy`)."""
-    if not config.normalize:
-        model.get_vec_normalize_env = lambda: None
-        return model
-    import pickle
-
-    with open(run / "vecnormalize.pkl", "rb") as f:
-        normalizer = pickle.load(f)
-    model.get_vec_normalize_env = lambda: normalizer
-    return model
 
 
 def _config_fields(config: TrainConfig) -> dict[str, Any]:
