@@ -102,7 +102,8 @@ class TrainConfig:
     max_grad_norm: float = 0.5
     net_arch: tuple[int, ...] = (128, 128)
     # initial log std of the Gaussian policy: std 0.37 of the [-1, 1] action (about 1.8 m of
-    # commanded offset); the default std 1 made the first 80k steps get worse (README)
+    # commanded offset); SB3's default std 1 made a residual policy's first steps worse than
+    # the law it offsets (measured)
     log_std_init: float = -1.0
     # [steps] PPO: the actor is frozen for the first critic_warmup steps, so that the critic
     # learns the base law's values before its advantages move the policy (residual RL's

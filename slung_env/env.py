@@ -1,71 +1,8 @@
 """SlungLoadEnv: the slung-load benchmark as a Gymnasium environment.
 
-## Description
-A GTMax-class helicopter carries a 3.81 kg bucket on a 14 m nylon line (De La Torre,
-Theodorou and Johnson, Secs. 4, 7). Each step is one guidance period (0.1 s): the agent
-commands the vehicle trajectory that the vehicle's flight controller tracks (the paper's
-Fig. 7 architecture), and the world advances its 6-DOF vehicle, flexible line, rigid bucket
-and wind (`slung_env.sim`).
-
-## Action Space
-`Box(9,)` float64: the vehicle's commanded position [m], velocity [m/s] and acceleration
-[m/s^2], NED, valid at the observation's time (the flight controller holds it over the step
-with its acceleration). Velocity and acceleration beyond the flight controller's limits are
-saturated and counted in `info["saturated"]`; a non-finite entry raises ValueError.
-
-## Observation Space
-`Dict` of float64 Boxes (see `slung_env.observation` for the keys controllers share):
-
-| key | shape | Type (Unit) | frame |
-|---|---|---|---|
-| time | (1,) | time since reset (s) | - |
-| vehicle_position | (3,) | navigation solution (m) | NED |
-| vehicle_velocity | (3,) | navigation solution (m/s) | NED |
-| vehicle_acceleration | (3,) | navigation solution (m/s^2) | NED |
-| vehicle_attitude | (4,) | unit quaternion body -> NED (-) | - |
-| load_position, load_velocity | (3,) | load estimate (m, m/s) | NED |
-| swing_angles, swing_rates | (2,) | theta_w, phi_w of Sec. 5.1 (rad, rad/s) | - |
-| reference_position | (4, 3) | load reference now, 1, 2, 4 s ahead (m) | NED |
-| reference_velocity | (4, 3) | the same (m/s) | NED |
-
-`observation_mode`: "camera" (default, the paper's pipeline): the navigation solution with its
-errors and the load UKF fed by the white-disk detector on rendered frames (1360 x 1024, or
-smaller with `camera_scale`), one frame per 0.133 s with that latency
-(`slung_env.sensing.pipeline`); "synthetic": the same without rendering, the detector's
-geometric output plus pixel noise and drop-outs (fast, for training); "true": the truth (the
-paper's error-free Sec. 7.3). The truth is always in `info["truth"]`, never in the
-observation otherwise.
-
-## Rewards
-reward = -(l(t) + l(t + dt)) / 2 * dt with l the running cost of eq. 67 on the TRUE state,
-`slung_env.objective`, paper weights read in ft and lbf; the terms are in `info["cost"]`.
-
-## Starting State
-Hovering with the load at rest at the maneuver's first reference point.
-
-## Episode End
-Termination: ground contact of the vehicle or the load (z >= 0), or a non-finite state
-(`info["failure"]` says which). Truncation: the env truncates itself at the first step at or
-after the maneuver's end (`episode_steps` steps, whatever `guidance_period` and `duration`);
-`gym.make` of a registered id adds a TimeLimit at that same step, so that
-`env.spec.max_episode_steps` tells it (the registered specs carry none). After either,
-`step` raises RuntimeError until `reset()`.
-
-`reset(seed=..., options=...)`: `options` must be None or a dict of `RESET_OPTIONS` keys
-(none yet, so {}); an unknown key raises ValueError naming it.
-
-## Arguments
-maneuver ("hover", "waypoint", "circle", "waypoint_smooth"), kicks (override the maneuver's),
-duration [s] (override the maneuver's episode length; kicks after it are dropped),
-wind_speed [m/s], wind_direction [rad], turbulence ("none", "light", "moderate", "severe"),
-observation_mode ("camera", "synthetic", "true"), navigation_errors (bool), camera_scale
-(render every n-th pixel), guidance_period [s], world (`WorldParams`), sensing
-(`SensingParams`), randomization (`DomainRandomization`), charge_latency (bool), render_mode.
-Each is type-checked: a flag must be a bool (numpy's too; "off" is refused, not truthy), a
-name a str, a number a number; a wrong one raises ValueError naming the argument.
-
-## Version History
-- v0: first version.
+The environment's spec is the class docstring (`help(SlungLoadEnv)`); the registered ids
+and the TimeLimit that `gym.make` adds are in `make_time_limited`; `run_controller` flies a
+`slung_env.controllers` controller through the shared episode loop (`slung_env.episode`).
 """
 
 from __future__ import annotations
@@ -79,6 +16,7 @@ import numpy as np
 from gymnasium import spaces
 
 from slung_env.controllers import ControllerBase
+from slung_env.episode import Latency, fly_episode
 from slung_env.maneuvers import MANEUVER_DEFAULTS, MANEUVER_NAMES, Kick, Task, make_maneuver
 from slung_env.objective import TrackingWeights, running_cost_terms
 from slung_env.observation import (
@@ -166,7 +104,109 @@ class DomainRandomization:
 
 
 class SlungLoadEnv(gym.Env):
-    """See the module docstring (the spec)."""
+    """SlungLoadEnv: the slung-load benchmark as a Gymnasium environment.
+
+    A GTMax-class helicopter carries a 3.81 kg bucket on a 14 m nylon line (De La Torre,
+    Theodorou and Johnson, Secs. 4, 7). Each step is one guidance period (0.1 s): the agent
+    commands the vehicle trajectory that the vehicle's flight controller tracks (the paper's
+    Fig. 7 architecture), and the world advances its 6-DOF vehicle, flexible line, rigid bucket
+    and wind (`slung_env.sim`).
+
+    ## Action Space
+    `Box(9,)` float64: the vehicle's commanded position [m], velocity [m/s] and acceleration
+    [m/s^2], NED, valid at the observation's time (the flight controller holds it over the step
+    with its acceleration). Velocity and acceleration beyond the flight controller's limits are
+    saturated and counted in `info["saturated"]`; a non-finite entry raises ValueError.
+
+    ## Observation Space
+    `Dict` of float64 Boxes (see `slung_env.observation` for the keys controllers share):
+
+    | key | shape | Type (Unit) | frame |
+    |---|---|---|---|
+    | time | (1,) | time since reset (s) | - |
+    | vehicle_position | (3,) | navigation solution (m) | NED |
+    | vehicle_velocity | (3,) | navigation solution (m/s) | NED |
+    | vehicle_acceleration | (3,) | navigation solution (m/s^2) | NED |
+    | vehicle_attitude | (4,) | unit quaternion body -> NED (-) | - |
+    | load_position, load_velocity | (3,) | load estimate (m, m/s) | NED |
+    | swing_angles, swing_rates | (2,) | theta_w, phi_w of Sec. 5.1 (rad, rad/s) | - |
+    | reference_position | (4, 3) | load reference now, 1, 2, 4 s ahead (m) | NED |
+    | reference_velocity | (4, 3) | the same (m/s) | NED |
+
+    `observation_mode`: "camera" (default, the paper's pipeline): the navigation solution with its
+    errors and the load UKF fed by the white-disk detector on rendered frames (1360 x 1024, or
+    smaller with `camera_scale`), one frame per 0.133 s with that latency
+    (`slung_env.sensing.pipeline`); "synthetic": the same without rendering, the detector's
+    geometric output plus pixel noise and drop-outs (fast, for training); "true": the truth (the
+    paper's error-free Sec. 7.3). The truth is always in `info["truth"]`, never in the
+    observation otherwise.
+
+    ## Rewards
+    reward = -(l(t) + l(t + dt)) / 2 * dt with l the running cost of eq. 67 on the TRUE state,
+    `slung_env.objective`, paper weights read in ft and lbf; the terms are in `info["cost"]`.
+    A failed step (the episode terminates) carries no extra penalty: its reward is minus the
+    step's cost, or -1e6 if that cost is not finite (a simulator failure).
+
+    ## Starting State
+    Hovering with the load at rest at the maneuver's first reference point.
+
+    ## Episode End
+    Termination: ground contact of the vehicle or the load (z >= 0), or a non-finite state
+    (`info["failure"]` says which). Truncation: the env truncates itself at the first step at or
+    after the maneuver's end (`episode_steps` steps, whatever `guidance_period` and `duration`);
+    `gym.make` of a registered id adds a TimeLimit at that same step, so that
+    `env.spec.max_episode_steps` tells it (the registered specs carry none). After either,
+    `step` raises RuntimeError until `reset()`.
+
+    `reset(seed=..., options=...)`: `options` must be None or a dict of `RESET_OPTIONS` keys
+    (none yet, so {}); an unknown key raises ValueError naming it.
+
+    ## Arguments
+    Every argument but `maneuver` is keyword-only. Each is type-checked: a flag must be a bool
+    (numpy's too; "off" is refused, not truthy), a name a str, a number a number; a wrong one
+    raises ValueError naming the argument.
+
+    | name | type | default | meaning |
+    |---|---|---|---|
+    | maneuver | str or tuple | "hover" | "hover", "waypoint", "circle", "waypoint_smooth"; |
+    | | | | a tuple of names: one is drawn at every reset |
+    | kicks | tuple of Kick / None | None | override the maneuver's load kicks |
+    | duration | float [s] / None | None | the episode's length; later kicks are dropped |
+    | wind_speed | float [m/s] | 0.0 | steady wind speed |
+    | wind_direction | float [rad] | 0.0 | the heading the wind blows TO, from north to east |
+    | turbulence | str | "none" | Dryden level: "none", "light", "moderate", "severe" |
+    | observation_mode | str | "camera" | "camera", "synthetic", "true" (see Observation Space) |
+    | navigation_errors | bool | True | the navigation solution's errors; False: error-free |
+    | camera_scale | int | 1 | render every n-th pixel (camera mode) |
+    | guidance_period | float [s] | 0.1 | one step; a multiple of the flight controller's period |
+    | world | WorldParams / None | None | the world's parameters (`slung_env.sim.world`) |
+    | sensing | SensingParams / None | None | sensing parameters (`slung_env.sensing.pipeline`) |
+    | randomization | DomainRandomization | None | ranges drawn at every reset: load mass, |
+    | | | | line length, wind speed (None: nominal) |
+    | charge_latency | bool | False | `charge_compute_time(s)` delays the next command by s |
+    | render_mode | str or None | None | "rgb_array": the scene (top, side) and camera frame |
+
+    ## info
+    `reset` returns {"task": the Task (references, masses, line length: what a controller may
+    know), "truth": the true state (`Truth` as a dict), "randomized": the values drawn by
+    `randomization` ({} without)}. `step` returns:
+
+    | key | meaning |
+    |---|---|
+    | truth | the true state after the step (`Truth` as a dict) |
+    | cost | the step's eq. 67 terms, each integrated over the step: position, velocity, control |
+    | saturated | how many of the command's velocity and acceleration were saturated (0-2) |
+    | failure | "" or why the episode terminated ("ground contact", the simulator's error) |
+    | cable_tension | (segments,) [N] the line's segment tensions, hook first |
+    | slack | whether a line segment is slack |
+    | frames | camera frames processed since reset (count) |
+    | detections | of them, those with a detection (count) |
+    | detection | (3,) the last applied camera-to-lid unit vector (body frame); zeros before any |
+    | compute_time | [s] the compute time charged for this step (`charge_compute_time`) |
+
+    ## Version History
+    - v0: first version.
+    """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
 
@@ -538,20 +578,25 @@ def _advanced(command: np.ndarray, tau: float) -> np.ndarray:
     return np.concatenate([p + v * tau + 0.5 * a * tau * tau, v + a * tau, a])
 
 
-def run_controller(env: SlungLoadEnv, controller: ControllerBase, seed: int = 0):
+def run_controller(
+    env: SlungLoadEnv, controller: ControllerBase, seed: int = 0, latency: Latency = "measured"
+):
     """One episode of `controller` in `env`; returns (observations, rewards, infos) lists.
 
-    With `charge_latency` the controller's compute time of each call delays its command.
+    `latency` as in `slung_env.episode` (the one episode loop): by default each call's
+    measured compute time is charged, which delays the command if the env has
+    `charge_latency`.
     """
-    obs, info = env.reset(seed=seed)
-    controller.reset(info["task"], obs, info)
-    observations, rewards, infos = [obs], [], [info]
-    while True:
-        action = controller.act(obs, info)
-        env.unwrapped.charge_compute_time(controller.compute_time.samples[-1])
-        obs, reward, terminated, truncated, info = env.step(action)
+    observations, rewards, infos = [], [], []
+
+    def first(obs, info):
+        observations.append(obs)
+        infos.append(info)
+
+    def step(action, compute, reward, obs, info):
         observations.append(obs)
         rewards.append(reward)
         infos.append(info)
-        if terminated or truncated:
-            return observations, rewards, infos
+
+    fly_episode(env, controller, seed=seed, latency=latency, on_reset=first, on_step=step)
+    return observations, rewards, infos

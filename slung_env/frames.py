@@ -1,4 +1,4 @@
-"""Frames: NED inertial, FRD body; unit quaternions scalar first (the README's Conventions)."""
+"""Frames: NED inertial, FRD body; unit quaternions scalar first (docs/layout.md, Conventions)."""
 
 from __future__ import annotations
 

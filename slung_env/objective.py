@@ -10,8 +10,8 @@ reward is minus it on the true state, so learners and planners share one objecti
 Units of the weights. The paper states its weights (Sec. 6.1) without units and works in feet
 and pounds. `TrackingWeights.paper("feet_pounds")`, the default, reads them in those units and
 converts to SI (positions and velocities in ft, forces in lbf), so that costs equal the
-paper's numbers; `TrackingWeights.paper("si_literal")` takes the numbers as SI (README: the
-closed-loop comparison that chose the default).
+paper's numbers; `TrackingWeights.paper("si_literal")` takes the numbers as SI (docs/guidance.md
+has the closed-loop comparison that chose the default).
 """
 
 from __future__ import annotations

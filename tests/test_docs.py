@@ -1,5 +1,7 @@
 """The repository is self-contained: it cites no notes kept outside it, and every
-`docs/<file>.md#<anchor>` that a source cites names an existing file and heading.
+`docs/<file>.md#<anchor>` that a source cites names an existing file and heading. The README is
+a short front page: every docs page is one link from it, and every relative link in the README
+and the docs names an existing file (and heading).
 
 Files checked: those git lists (tracked, plus untracked ones that are not ignored, so a new
 file is checked before it is committed) ending in .py, .md or .toml.
@@ -26,6 +28,15 @@ CITATION = re.compile(r"docs/([\w./-]+?\.md)#([\w-]+)")
 # a Markdown link with an anchor: [text](file.md#anchor) or [text](#anchor)
 LINK = re.compile(r"\]\(([^()\s#]*)#([^()\s]+)\)")
 HEADING = re.compile(r" {0,3}#{1,6}\s+(.*?)(?:\s+#+)?\s*$")
+# README.md#<anchor> in a source file
+README_CITATION = re.compile(r"README\.md#([\w-]+)")
+# any inline Markdown link or image: [text](target) or ![alt](target), target without spaces
+ANY_LINK = re.compile(r"\]\(([^()\s]+)\)")
+# The README is the front page (issue 17): what the project is, the two commands, a picture,
+# the headline tables, the tour and the docs list, on a few screens; the references and the
+# measured tables live under docs/. It was 63 KB and 1064 lines with them.
+README_MAX_LINES = 250
+README_MAX_BYTES = 15_000
 
 
 @cache
@@ -140,3 +151,81 @@ def test_links_between_docs_name_existing_headings():
                 elif anchor not in anchors(doc.resolve()):
                     problems.append(f"{name}:{i}: {target or name} has no heading #{anchor}")
     assert not problems, "\n".join(problems)
+
+
+def outside_fences(name: str) -> list[tuple[int, str]]:
+    """(line number, line) of a Markdown file, without the lines of its code fences."""
+    result, fence = [], None
+    for i, line in enumerate(lines(name), 1):
+        stripped = line.lstrip()
+        if stripped.startswith(("```", "~~~")):
+            marker = stripped[:3]
+            fence = marker if fence is None else (None if marker == fence else fence)
+            continue
+        if fence is None:
+            result.append((i, line))
+    return result
+
+
+def markdown_pages() -> list[str]:
+    """README.md and every Markdown file under docs/."""
+    pages = [
+        n
+        for n in repository_files()
+        if n == README or (n.startswith("docs/") and n.endswith(".md"))
+    ]
+    assert README in pages and any(n.startswith("docs/") for n in pages), "wrong root?"
+    return pages
+
+
+def test_every_docs_page_is_linked_from_the_readme():
+    linked = set()
+    for _, line in outside_fences(README):
+        for match in ANY_LINK.finditer(line):
+            target = match[1].split("#", 1)[0]
+            if target:
+                linked.add((ROOT / target).resolve())
+    pages = sorted(DOCS.glob("*.md"))
+    assert len(pages) > 4, "too few docs pages: wrong root?"
+    unlinked = [p.name for p in pages if p.resolve() not in linked]
+    assert not unlinked, "docs pages the README does not link: " + ", ".join(unlinked)
+
+
+def test_relative_links_in_readme_and_docs_name_existing_files_and_headings():
+    problems, checked = [], 0
+    for name in markdown_pages():
+        for i, line in outside_fences(name):
+            for match in ANY_LINK.finditer(line):
+                link = match[1]
+                if re.match(r"[a-z][a-z0-9+.-]*:", link):
+                    continue  # http:, https:, mailto: ...: not a file of the repository
+                target, _, anchor = link.partition("#")
+                checked += 1
+                path = ((ROOT / name).parent / target).resolve() if target else ROOT / name
+                if not path.exists():
+                    problems.append(f"{name}:{i}: {target} does not exist")
+                elif not path.resolve().is_relative_to(ROOT):
+                    problems.append(f"{name}:{i}: {target} lies outside the repository")
+                elif anchor and path.suffix == ".md" and anchor not in anchors(path.resolve()):
+                    problems.append(f"{name}:{i}: {target or name} has no heading #{anchor}")
+    assert checked > 20, "too few relative links found: wrong pattern?"
+    assert not problems, "\n".join(problems)
+
+
+def test_readme_citations_in_sources_name_existing_headings():
+    readme_anchors = anchors(ROOT / README)
+    problems = [
+        f"{name}:{i}: README.md has no heading #{match[1]}"
+        for name in repository_files()
+        if name.endswith(".py")
+        for i, line in enumerate(lines(name), 1)
+        for match in README_CITATION.finditer(line)
+        if match[1] not in readme_anchors
+    ]
+    assert not problems, "\n".join(problems)
+
+
+def test_readme_is_a_short_front_page():
+    text = (ROOT / README).read_text(encoding="utf-8")
+    assert len(text.splitlines()) <= README_MAX_LINES, "move the detail into a page under docs/"
+    assert len(text.encode("utf-8")) <= README_MAX_BYTES, "move the detail into a page under docs/"

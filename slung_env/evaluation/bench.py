@@ -5,7 +5,7 @@ A benchmark is a function registered in the entry-point group `slung_env.benchma
 by side in one process and returns one `BenchmarkTable`: already formatted cells, at least one
 column a ratio to a baseline measured in the same run (speed is reported as ratios, never
 asserted in a test). `quick=True` takes a few repeats and short runs (seconds each); the full
-run is what the README quotes.
+run is what docs/speed.md quotes.
 
 The benchmarks live in `planners` and `slung_env`; this module finds them by entry point only
 and never imports `planners` or `agents` (the layering of the README's Tour).

@@ -38,6 +38,7 @@ from tqdm import tqdm
 
 from slung_env.controllers import make_controller
 from slung_env.env import SlungLoadEnv
+from slung_env.episode import fly_episode
 from slung_env.evaluation import store
 from slung_env.evaluation.metrics import episode_metrics
 from slung_env.evaluation.store import ExistingPolicy, RunDirectory
@@ -106,24 +107,23 @@ def run_episode(spec_dict: dict[str, Any]) -> Result:
         row["trace"] = False
         return row, {}, None
     task = env.task
-    steps = int(np.ceil(task.episode_length / env.dt - 1e-9))
-    recorder = TraceRecorder(steps)
+    recorder = TraceRecorder(env.episode_steps)  # the env truncates at that step
     t0 = time.perf_counter()
-    try:
-        obs, info = env.reset(seed=spec.seed)
-        controller.reset(info["task"], obs, info)
+
+    def step(action, compute, reward, obs, info):
+        recorder.record_step(action, compute, reward, info)
         recorder.record_state(obs, info, task)
-        for _ in range(steps):
-            action = controller.act(obs, info)
-            compute = controller.compute_time.samples[-1]
-            if spec.latency != "off":
-                env.charge_compute_time(compute if spec.latency == "measured" else spec.latency)
-            obs, reward, terminated, truncated, info = env.step(action)
-            recorder.record_step(action, compute, reward, info)
-            recorder.record_state(obs, info, task)
-            if terminated or truncated:
-                failure = info["failure"]
-                break
+
+    try:
+        end = fly_episode(
+            env,
+            controller,
+            seed=spec.seed,
+            latency=spec.latency,
+            on_reset=lambda obs, info: recorder.record_state(obs, info, task),
+            on_step=step,
+        )
+        failure = end.info["failure"]
     except Exception as err:
         failure = f"{type(err).__name__}: {err}"
         error = traceback.format_exc()

@@ -98,19 +98,20 @@ def test_ground_contact_terminates():
 
 
 # The through-the-env figures are deterministic: a fixed seed, and in the "synthetic" mode
-# its seeded noise; they are asserted as measured (to 14 digits), the README's rounded
+# its seeded noise; they are asserted as measured (to 14 digits), docs/environment.md's rounded
 # figures beside. What can move them is round-off in the compiled (numba) code: a fresh
 # build for a generic x86-64 CPU (NUMBA_CPU_NAME=generic: no FMA/AVX, a cold cache) against
 # the warm native cache moved VI-DDP's true-mode figure by 3e-14 relative and its load
 # trajectory by 1e-13 m over the 90 s; the reference follower's not at all. FIGURE_RTOL
-# leaves 3000x that for other compilers and libms, still 7 digits below the README's rounding.
+# leaves 3000x that for other compilers and libms, still 7 digits below the rounding of
+# docs/environment.md.
 FIGURE_RTOL = 1e-10  # relative
 
 
 def test_controllers_through_the_env_reproduce_section_7():
     # Hover with the 5 and 10 ft/s kicks, true state (Sec. 7.3's error-free navigation).
-    # README: 25-35 s after the 10 ft/s kick, reference follower 12.6 ft (Fig. 9: a large
-    # oscillation), VI-DDP 0.02 ft (Fig. 18).
+    # docs/environment.md: 25-35 s after the 10 ft/s kick, reference follower 12.6 ft (Fig. 9:
+    # a large oscillation), VI-DDP 0.02 ft (Fig. 18).
     env = SlungLoadEnv("hover", observation_mode="true")
     late, returns = {}, {}
     for name in ("reference", "vi-ddp"):
@@ -125,7 +126,8 @@ def test_controllers_through_the_env_reproduce_section_7():
         returns[name] = float(np.sum(rewards))
     assert late == pytest.approx(TRUE_LATE, rel=FIGURE_RTOL)
     assert returns == pytest.approx(TRUE_RETURNS, rel=FIGURE_RTOL)
-    assert round(late["reference"], 1) == 12.6 and round(late["vi-ddp"], 2) == 0.02  # README
+    # docs/environment.md
+    assert round(late["reference"], 1) == 12.6 and round(late["vi-ddp"], 2) == 0.02
 
 
 TRUE_LATE = {
@@ -274,8 +276,8 @@ def test_synthetic_sensing_vi_ddp_holds_the_paper_figures():
         0.43,
         0.25,
         12.6,
-    )  # README
-    assert round(vi["estimate"], 2) == 0.44 and vi["frames"] == 677  # README
+    )  # docs/environment.md
+    assert round(vi["estimate"], 2) == 0.44 and vi["frames"] == 677  # as measured
 
 
 SYNTHETIC_FIGURES = {  # [ft] measured, frames
@@ -522,14 +524,14 @@ ONE_ENV_NOISE_MB = {"synthetic": 0.5, "camera": 1.4}
 @pytest.mark.parametrize(
     ("mode", "one_env_mb"),
     [
-        ("synthetic", 0.1),  # README 0.1 MB; measured 0.00-0.03 MB
-        # README 9 MB; measured 9.8, 9.8, 9.8 and 8.6 MB
+        ("synthetic", 0.1),  # docs/environment.md 0.1 MB; measured 0.00-0.03 MB
+        # docs/environment.md 9 MB; measured 9.8, 9.8, 9.8 and 8.6 MB
         pytest.param("camera", 9.2, marks=pytest.mark.slow),
     ],
 )
 def test_memory_figures_one_env_and_flat_over_long_episodes(mode, one_env_mb):
-    # README: a synthetic env adds 0.1 MB and a camera env 9 MB (its renderer), flat over
-    # long episodes. `env_bench.memory_figures`, with a shorter run than its 20,000 steps.
+    # docs/environment.md: a synthetic env adds 0.1 MB and a camera env 9 MB (its renderer),
+    # flat over long episodes. `env_bench.memory_figures`, with a shorter run than its 20,000 steps.
     # The first episodes make one-off allocations (0.5 MB: after a 300-step warm-up the
     # synthetic env grew 0.52 MB over 3000 steps and 0.55 MB over 12,000), so the warm-up
     # is two episodes. In a fresh process: the resident set is the process's, and the
