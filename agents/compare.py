@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from slung_env.evaluation.figures import plot_learner_costs, plot_learner_curves
 from slung_env.evaluation.runner import run_study
 from slung_env.evaluation.store import RunDirectory, atomic_write_text
 from slung_env.evaluation.study import Study, parse_study
@@ -178,7 +179,7 @@ def compare(
     }
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=1) + "\n")
     atomic_write_text(out / "summary.md", markdown_tables(summary))
-    plot_comparison(summary, out / "comparison.png")
+    plot_learner_costs(summary, out / "comparison.png")
     return summary
 
 
@@ -209,81 +210,17 @@ def markdown_tables(summary: dict) -> str:
     return "\n\n".join(parts) + "\n"
 
 
-def plot_comparison(summary: dict, path: Path) -> None:
-    """Eq. 67 cost per maneuver and controller, a panel per condition, 95% intervals."""
-    from slung_env.plotting import pyplot, save_figure
-
-    plt = pyplot()
-    results = summary["results"]
-    conditions = list(results)
-    fig, axes = plt.subplots(1, len(conditions), figsize=(4.2 * len(conditions), 3.8),
-                             squeeze=False, sharey=True)  # fmt: skip
-    controllers = sorted({c for cond in results.values() for cell in cond.values() for c in cell})
-    width = 0.8 / max(len(controllers), 1)
-    for ax, cond in zip(axes[0], conditions, strict=True):
-        maneuvers = list(results[cond])
-        for k, controller in enumerate(controllers):
-            x = np.arange(len(maneuvers)) + (k - (len(controllers) - 1) / 2) * width
-            cells = [results[cond][m].get(controller) for m in maneuvers]
-            mean = [c["cost"][0] if c else np.nan for c in cells]
-            ci = [c["cost"][1] if c else 0.0 for c in cells]
-            ax.bar(x, mean, width, yerr=ci, capsize=2, label=controller)
-        ax.set_xticks(np.arange(len(maneuvers)), maneuvers)
-        ax.set_yscale("log")
-        ax.set_title(cond)
-        ax.grid(alpha=0.3, axis="y", which="both")
-    axes[0][0].set_ylabel("eq. 67 cost (held-out seeds)")
-    axes[0][-1].legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
-
-
 def plot_learning_curves(
     distilled: Sequence[Path], ppo_runs: Sequence[Path], summary: dict, path: Path
-) -> None:
-    """Learning curves over training seeds: DAgger's validation cost against the labelled
-    states (each `slung-distill` directory's policy.json), PPO's evaluation cost against the
-    steps (each `slung-train` run's evaluations.json), per maneuver; the held-out nominal
-    costs of vi-ddp, damping and reference from `summary` as dashed lines."""
+) -> Path:
+    """Learning curves over training seeds (`plot_learner_curves`): DAgger's validation costs
+    from each `slung-distill` directory's policy.json, PPO's evaluation costs from each
+    `slung-train` run's evaluations.json."""
     from agents.distilled import MLPPolicy
-    from slung_env.plotting import pyplot, save_figure
 
-    plt = pyplot()
-    fig, axes = plt.subplots(2, len(MANEUVERS), figsize=(4.0 * len(MANEUVERS), 6.4),
-                             squeeze=False)  # fmt: skip
-    nominal = summary["results"].get("nominal", {})
-    for j, maneuver in enumerate(MANEUVERS):
-        top, bottom = axes[0][j], axes[1][j]
-        for k, folder in enumerate(distilled):
-            curve = MLPPolicy.load(folder).record.get("iterations", [])
-            x = [it["states"] for it in curve]
-            top.plot(x, [it["validation_cost"][maneuver] for it in curve], "o-", ms=3, lw=1,
-                     color="C0", alpha=0.7, label="distilled, per training seed" if k == 0
-                     else None)  # fmt: skip
-        for k, run in enumerate(ppo_runs):
-            evaluations = json.loads((Path(run) / "evaluations.json").read_text())
-            points = sorted((e["timesteps"], e["cost"][maneuver]) for e in evaluations)
-            bottom.plot(*zip(*points, strict=True), "o-", ms=3, lw=1, color="C1",
-                        label="ppo" if k == 0 else None)  # fmt: skip
-        for ax in (top, bottom):
-            for name, style in (("vi-ddp", "C2"), ("damping", "C3"), ("reference", "C7")):
-                cell = nominal.get(maneuver, {}).get(name)
-                if cell:
-                    ax.axhline(cell["cost"][0], color=style, ls="--", lw=1.2,
-                               label=f"{name} (held-out)")  # fmt: skip
-            ax.set_yscale("log")
-            ax.grid(alpha=0.3, which="both")
-        top.set_title(maneuver)
-        for ax in (top, bottom):
-            ax.ticklabel_format(axis="x", style="sci", scilimits=(0, 0))
-        top.set_xlabel("labelled states (DAgger)")
-        bottom.set_xlabel("environment steps (PPO)")
-    axes[0][0].set_ylabel("eq. 67 cost, validation seeds")
-    axes[1][0].set_ylabel("eq. 67 cost, validation seeds")
-    axes[0][-1].legend(fontsize=7)
-    axes[1][-1].legend(fontsize=7)
-    fig.tight_layout()
-    save_figure(fig, path, dpi=110)
+    dagger = [MLPPolicy.load(folder).record.get("iterations", []) for folder in distilled]
+    ppo = [json.loads((Path(run) / "evaluations.json").read_text()) for run in ppo_runs]
+    return plot_learner_curves(MANEUVERS, dagger, ppo, summary, path)
 
 
 def _learner_argument(text: str) -> tuple[str, Path]:
@@ -304,6 +241,10 @@ def main(argv: list[str] | None = None) -> int:
                         default=list(CONDITIONS))  # fmt: skip
     parser.add_argument("--baselines", nargs="*", default=list(BASELINES))
     parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--ppo-runs", type=Path, nargs="*", default=[], metavar="DIR",
+                        help="slung-train run directories: with them, learning_curves.png "
+                        "draws their evaluations beside the distilled learners' DAgger "
+                        "curves")  # fmt: skip
     args = parser.parse_args(argv)
     learners: dict[str, list[Path]] = {}
     for name, folder in args.learner:
@@ -315,6 +256,10 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(err))
     print(markdown_tables(summary))
     print(f"wrote {args.out / 'summary.json'}, summary.md and comparison.png")
+    if args.ppo_runs or learners.get("distilled"):
+        path = plot_learning_curves(learners.get("distilled", []), args.ppo_runs, summary,
+                                    args.out / "learning_curves.png")  # fmt: skip
+        print(f"wrote {path}")
     return 0
 
 

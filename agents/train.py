@@ -305,7 +305,7 @@ def train(
     """Train (or resume) into `run`; returns the path of the final model.
 
     evaluations_on=False skips the evaluations at step 0 and of the final model (the periodic
-    ones follow `eval_every`): what `agents.bench` uses to time the training alone.
+    ones follow `eval_every`): what `agents.training_bench` uses to time the training alone.
     """
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import VecNormalize

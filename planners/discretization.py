@@ -19,6 +19,7 @@ import numpy as np
 
 from planners._validation import as_array, as_vector, positive
 from planners.errors import IntegrationError
+from planners.numdiff import central_jacobian
 from planners.systems.base import MechanicalSystem
 
 
@@ -141,8 +142,6 @@ class Discretization(ABC):
         Returns (vs : (K, nq), J : (K, nq, nx) or None). This generic version calls
         `velocity` per knot and differentiates it centrally; subclasses override it exactly.
         """
-        from planners.numdiff import central_jacobian
-
         nq = self.nq
         xs = np.asarray(xs, dtype=np.float64)
         vs = np.array([self.velocity(x[:nq], x[nq:], u) for x in xs])

@@ -31,8 +31,8 @@ from planners.guidance import DISCRETIZATIONS, DDPGuidance
 from planners.model_loop import closed_loop_cost, run_on_model
 from planners.systems import SlungLoadPointMass
 from planners.variational import MidpointVI
+from slung_env.evaluation.figures import plot_model_dt_study
 from slung_env.maneuvers import Kick, make_maneuver
-from slung_env.plotting import pyplot, save_figure
 from slung_env.units import FT
 
 PAPER_TIME_STEPS = (0.05, 0.1, 0.2, 0.3)  # [s]; the set around the paper's 0.1 s
@@ -135,31 +135,6 @@ def format_table(rows: list[DtStudyRow]) -> str:
     return "\n".join(lines)
 
 
-def plot(rows: list[DtStudyRow], path: Path) -> None:
-    plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4))
-    panels = [
-        ("prediction_error", "open-loop prediction error over 12 s [m]", True),
-        ("closed_loop_cost", "closed-loop eq. 67 cost (hover, 10 ft/s kick)", False),
-        ("cycle_ms_median", "guidance cycle, median [ms]", False),
-    ]
-    styles = {"vi": ("C0", "o-", "VI-DDP"), "euler": ("C3", "s--", "Euler-DDP")}
-    for ax, (key, title, log) in zip(axes, panels, strict=True):
-        for name, (color, style, label) in styles.items():
-            pts = [(r.dt, getattr(r, key)) for r in rows if r.discretization == name]
-            if pts:
-                x, y = zip(*pts, strict=True)
-                ax.plot(x, y, style, color=color, label=label)
-        ax.set_xlabel("knot spacing dt [s]")
-        ax.set_title(title, fontsize=10)
-        if log:
-            ax.set_yscale("log")
-        ax.grid(alpha=0.3, which="both")
-    axes[0].legend()
-    fig.suptitle("VI-DDP vs Euler-DDP on the guidance model (plant: VI at 1 ms, true state)")
-    save_figure(fig, path, dpi=110)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="slung-dt-study", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results"), help="output directory")
@@ -177,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = run_study(args.dt)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "dt_study.json").write_text(json.dumps([asdict(r) for r in rows], indent=1))
-    plot(rows, args.out / "dt_study.png")
+    plot_model_dt_study([asdict(r) for r in rows], args.out / "dt_study.png")
     print(format_table(rows))
     print(f"wrote {args.out / 'dt_study.png'} and {args.out / 'dt_study.json'}")
     return 0

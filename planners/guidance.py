@@ -1,6 +1,7 @@
-"""Receding-horizon DDP guidance (paper Sec. 6): the VI-DDP and the Euler-DDP controllers.
+"""Receding-horizon guidance (paper Sec. 6): the VI-DDP and the Euler-DDP controllers.
 
-Every guidance period the controller
+`RecedingHorizonGuidance` holds everything but the solver, shared with the other planners
+(`planners.acados_guidance`); `DDPGuidance` adds the DDP. Every guidance period the controller
 1. builds the model's initial state from the observation: the vehicle point is the cable
    attachment (centre of mass + attitude * task.attachment_offset), the load point is the
    load estimate; (q, qdot) is projected onto the cable constraint (|x_v - x_l| = L, velocity
@@ -22,16 +23,17 @@ the same way, with what was wrong in `diagnostics["plan_message"]`, before any s
   the cable length by more than `length_tolerance` (25 %) of it, or not below the hook. Such
   an estimate (a wrong frame, a diverged filter) used to give a confident plan, e.g. a
   9.6 m/s^2 dive towards a load 100 m away, which then became the last good plan.
-Only the solver's documented failures count as a failed solve: `IntegrationError` (a step of
-the model that cannot be taken, also in the initial rollout), a `DDPResult` that is not
-`success`, and `FloatingPointError` (under `np.errstate(all="raise")`; the DDP's line search
-treats it alike). A `ValueError` from the project's own checks inside the solve is a bug and
+For the DDP, only the solver's documented failures count as a failed solve: `IntegrationError`
+(a step of the model that cannot be taken, also in the initial rollout), a `DDPResult` that is
+not `success`, and `FloatingPointError` (under `np.errstate(all="raise")`; the DDP's line
+search treats it alike). A `ValueError` from the project's own checks inside the solve is a bug and
 propagates.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import partialmethod
 from typing import Any, Literal
 
 import numpy as np
@@ -110,51 +112,55 @@ class Plan:
         return us
 
 
-class DDPGuidance(ControllerBase):
-    """Receding-horizon DDP guidance on the two-point-mass model (Sec. 6.1).
+@dataclass(frozen=True)
+class SolveReport:
+    """What a solver says of one solve: success, eq. 67 cost, iterations, why it failed ("" if
+    it did not), and solver-specific diagnostics (merged into the controller's)."""
+
+    success: bool
+    cost: float
+    iterations: int
+    message: str = ""
+    diagnostics: dict[str, Any] = field(default_factory=dict)
+
+
+class RecedingHorizonGuidance(ControllerBase):
+    """Receding-horizon guidance on the two-point-mass model (Sec. 6.1), for any solver.
+
+    Everything but the solve is here, the same for every planner: the horizon and knots, the
+    eq. 67 weights, the input checks, the observation-to-state projection, the references at
+    the knots, the command extraction and the handling of failed solves (module docstring).
+    A subclass sets itself up per task in `_setup(task)` and solves one cycle in
+    `_solve(t, q, v) -> (Plan, SolveReport)` from the projected configuration q (6,) [m] and
+    velocity v (6,) [m/s] (the vehicle point is the attachment point); the exceptions in
+    `solve_errors` count as a failed solve, any other propagates.
 
     Parameters
     ----------
-    discretization : {"vi", "euler"}
-        The model the DDP propagates and linearizes: the midpoint variational integrator
-        (the paper's) or explicit Euler (the baseline).
     horizon : float
         Planning horizon [s]; 12 s in Sec. 6.1.
     dt : float
         Knot spacing [s]; 0.1 s in Sec. 6.1.
-    alpha : float
-        The VI's quadrature point (ignored by Euler).
     weights : TrackingWeights
         Eq. 67 weights in SI; default the paper's read in feet and pounds.
-    ddp : DDPSettings
-        Solver settings; default the paper's (5 iterations, Armijo kappa 1e-5, beta 0.7, 15).
     """
 
-    name = "ddp"
     length_tolerance: float = LENGTH_TOLERANCE  # see LENGTH_TOLERANCE
+    solve_errors: tuple[type[Exception], ...] = ()
 
     def __init__(
         self,
-        discretization: DiscretizationName = "vi",
         *,
         horizon: float = 12.0,
         dt: float = 0.1,
-        alpha: float = 0.5,
         weights: TrackingWeights | None = None,
-        ddp: DDPSettings | None = None,
     ) -> None:
         super().__init__()
-        if discretization not in DISCRETIZATIONS:
-            raise ValueError(
-                f"discretization: must be one of {sorted(DISCRETIZATIONS)}, got {discretization!r}"
-            )
-        self.discretization: DiscretizationName = discretization
         self.horizon = positive("horizon", horizon)
         self.dt = positive("dt", dt)
         self.knots = round(self.horizon / self.dt)
         if self.knots < 1:
             raise ValueError(f"horizon: must be at least one dt ({self.dt} s), got {horizon}")
-        self.alpha = in_closed_interval("alpha", alpha, 0.0, 1.0)
         self.weights = weights if weights is not None else TrackingWeights.paper()
         for field_name, size in (("position", 6), ("velocity", 6), ("control", 3), ("terminal", 6)):
             if len(getattr(self.weights, field_name)) != size:
@@ -162,26 +168,30 @@ class DDPGuidance(ControllerBase):
                     f"weights.{field_name}: the slung model needs {size} entries, "
                     f"got {len(getattr(self.weights, field_name))}"
                 )
-        self.ddp_settings = ddp if ddp is not None else DDPSettings()
-        self.model: Discretization | None = None
+        self.system: SlungLoadPointMass | None = None
         self.plan: Plan | None = None
-        self.last_result: DDPResult | None = None
+
+    # -- the solver's hooks -----------------------------------------------------------------
+
+    def _setup(self, task: Task) -> None:
+        """Prepare the solver for `task` (self.system is its model)."""
+        raise NotImplementedError
+
+    def _solve(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[Plan, SolveReport]:
+        """One cycle from the projected state at time t [s]."""
+        raise NotImplementedError
 
     # -- Controller hooks -------------------------------------------------------------------
 
     def _reset_impl(self, task: Task, obs: dict[str, np.ndarray], info: dict[str, Any]) -> None:
-        system = SlungLoadPointMass(
+        self.system = SlungLoadPointMass(
             vehicle_mass=task.vehicle_mass,
             load_mass=task.load_mass,
             cable_length=task.cable_length,
             gravity=task.gravity,
         )
-        if self.discretization == "vi":
-            self.model = MidpointVI(system, self.dt, self.alpha)
-        else:
-            self.model = EulerDiscretization(system, self.dt)
         self.plan = None
-        self.last_result = None
+        self._setup(task)
         # what a non-finite time or attitude falls back on: the previous time + one period
         # (the reset's time first) and the last good attachment offset (level first)
         t0 = float(np.asarray(obs[TIME], dtype=np.float64).reshape(-1)[0])
@@ -192,29 +202,28 @@ class DDPGuidance(ControllerBase):
         problem, t, offset = self._read_input(obs)
         self._next_time = t + self.task.guidance_period
         self.diagnostics = {"plan_ok": True, "plan_message": ""}
-        plan, result = None, None
+        plan, report = None, None
         if problem:
             self.diagnostics.update(plan_ok=False, plan_message=problem)
         else:
+            q = np.concatenate([obs[VEHICLE_POSITION] + offset, obs[LOAD_POSITION]])
+            v = np.concatenate([obs[VEHICLE_VELOCITY], obs[LOAD_VELOCITY]])
             try:
-                plan, result = self._solve(t, obs, offset)
-            except (IntegrationError, FloatingPointError) as err:
+                plan, report = self._solve(t, q, v)
+            except self.solve_errors as err:
                 # the solver's documented failures only (module docstring): a ValueError from
                 # the project's own checks is a bug and must surface
                 self.diagnostics.update(plan_ok=False, plan_message=str(err))
         if plan is not None and not (
-            np.all(np.isfinite(plan.xs)) and np.all(np.isfinite(plan.us)) and result.success
+            np.all(np.isfinite(plan.xs)) and np.all(np.isfinite(plan.us)) and report.success
         ):
-            self.diagnostics.update(plan_ok=False, plan_message="non-finite or failed solve")
+            message = report.message or "non-finite or failed solve"
+            self.diagnostics.update(plan_ok=False, plan_message=message, **report.diagnostics)
             plan = None
         if plan is not None:
-            self.plan, self.last_result = plan, result
+            self.plan = plan
             self.diagnostics.update(
-                plan_cost=result.cost,
-                plan_iterations=result.iterations,
-                plan_stop_reason=result.stop_reason,
-                plan_line_search_tries=list(result.line_search_tries),
-                plan_surprise=result.surprise,
+                plan_cost=report.cost, plan_iterations=report.iterations, **report.diagnostics
             )
         if self.plan is None:  # nothing good yet: hold the reference
             ref = self.task.vehicle_reference(t)
@@ -268,40 +277,44 @@ class DDPGuidance(ControllerBase):
                 )
         return "; ".join(problems), t, offset
 
-    # -- one receding-horizon cycle ---------------------------------------------------------
+    def references(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """q_ref, v_ref : (N+1, 6) the [vehicle, load] references at the knots t + k dt.
 
-    def _solve(self, t: float, obs: dict[str, np.ndarray], offset: np.ndarray):
-        model = self.model
-        system = model.system
-        trim = system.trim_force
-        us_init = (
-            self.plan.shifted_controls(t, trim)
-            if self.plan is not None
-            else np.tile(trim, (self.knots, 1))
-        )
-        q = np.concatenate([obs[VEHICLE_POSITION] + offset, obs[LOAD_POSITION]])
-        v = np.concatenate([obs[VEHICLE_VELOCITY], obs[LOAD_VELOCITY]])
-        x0 = np.concatenate(model.initial_state(q, v, us_init[0]))
+        The model's vehicle point is the attachment point: its reference is shifted by the
+        offset (the nominal attitude is level, so the body offset is taken as the NED one).
+        """
         times = t + self.dt * np.arange(self.knots + 1)
         vehicle, load = self.task.vehicle_reference(times), self.task.load_reference(times)
-        # the model's vehicle point is the attachment point: shift its reference by the offset
-        # (the nominal attitude is level, so the body offset is taken as the NED one)
         q_ref = np.hstack([vehicle.position + self.task.attachment_offset, load.position])
         v_ref = np.hstack([vehicle.velocity, load.velocity])
-        cost = TrackingCost(model, self.weights, q_ref, v_ref, trim)
-        result = DDP(model, cost, self.ddp_settings).solve(x0, us_init)
-        velocities, _ = model.velocity_trajectory(result.xs, trim, jacobian=False)
-        plan = Plan(t, self.dt, result.xs, result.us, velocities, result.cost)
-        return plan, result
+        return q_ref, v_ref
 
 
-class VIDDPGuidance(DDPGuidance):
-    """VI-DDP: the paper's planner (entry point `vi-ddp`). Keywords as DDPGuidance."""
+class DDPGuidance(RecedingHorizonGuidance):
+    """Receding-horizon DDP guidance on the two-point-mass model (Sec. 6.1).
 
-    name = "vi-ddp"
+    The registered controllers are its subclasses, which fix the discretization and keep
+    this constructor's keywords: `VIDDPGuidance` ("vi-ddp") and `EulerDDPGuidance`
+    ("euler-ddp"). This class has no `name` of its own.
+
+    Parameters
+    ----------
+    discretization : {"vi", "euler"}
+        The model the DDP propagates and linearizes: the midpoint variational integrator
+        (the paper's) or explicit Euler (the baseline).
+    horizon, dt, weights
+        As `RecedingHorizonGuidance` (12 s, 0.1 s, the paper's weights).
+    alpha : float
+        The VI's quadrature point; Euler has none (anything but the default is refused).
+    ddp : DDPSettings
+        Solver settings; default the paper's (5 iterations, Armijo kappa 1e-5, beta 0.7, 15).
+    """
+
+    solve_errors = (IntegrationError, FloatingPointError)
 
     def __init__(
         self,
+        discretization: DiscretizationName = "vi",
         *,
         horizon: float = 12.0,
         dt: float = 0.1,
@@ -309,20 +322,64 @@ class VIDDPGuidance(DDPGuidance):
         weights: TrackingWeights | None = None,
         ddp: DDPSettings | None = None,
     ) -> None:
-        super().__init__("vi", horizon=horizon, dt=dt, alpha=alpha, weights=weights, ddp=ddp)
+        if discretization not in DISCRETIZATIONS:
+            raise ValueError(
+                f"discretization: must be one of {sorted(DISCRETIZATIONS)}, got {discretization!r}"
+            )
+        super().__init__(horizon=horizon, dt=dt, weights=weights)
+        self.discretization: DiscretizationName = discretization
+        self.alpha = in_closed_interval("alpha", alpha, 0.0, 1.0)
+        if discretization == "euler" and self.alpha != 0.5:
+            raise ValueError(f"alpha: the Euler discretization has none, got {alpha!r}")
+        self.ddp_settings = ddp if ddp is not None else DDPSettings()
+        self.model: Discretization | None = None
+        self.last_result: DDPResult | None = None
+
+    def _setup(self, task: Task) -> None:
+        if self.discretization == "vi":
+            self.model = MidpointVI(self.system, self.dt, self.alpha)
+        else:
+            self.model = EulerDiscretization(self.system, self.dt)
+        self.last_result = None
+
+    def _solve(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[Plan, SolveReport]:
+        model, trim = self.model, self.system.trim_force
+        us_init = (
+            self.plan.shifted_controls(t, trim)
+            if self.plan is not None
+            else np.tile(trim, (self.knots, 1))
+        )
+        x0 = np.concatenate(model.initial_state(q, v, us_init[0]))
+        q_ref, v_ref = self.references(t)
+        cost = TrackingCost(model, self.weights, q_ref, v_ref, trim)
+        result = DDP(model, cost, self.ddp_settings).solve(x0, us_init)
+        velocities, _ = model.velocity_trajectory(result.xs, trim, jacobian=False)
+        plan = Plan(t, self.dt, result.xs, result.us, velocities, result.cost)
+        if result.success:
+            self.last_result = result
+        report = SolveReport(
+            success=result.success,
+            cost=result.cost,
+            iterations=result.iterations,
+            diagnostics={
+                "plan_stop_reason": result.stop_reason,
+                "plan_line_search_tries": list(result.line_search_tries),
+                "plan_surprise": result.surprise,
+            },
+        )
+        return plan, report
+
+
+class VIDDPGuidance(DDPGuidance):
+    """VI-DDP: the paper's planner (entry point `vi-ddp`). Keywords as DDPGuidance."""
+
+    name = "vi-ddp"
+    __init__ = partialmethod(DDPGuidance.__init__, "vi")
 
 
 class EulerDDPGuidance(DDPGuidance):
-    """Euler-DDP: the planner on the Euler discretization (entry point `euler-ddp`)."""
+    """Euler-DDP: the planner on the Euler discretization (entry point `euler-ddp`). Keywords as
+    DDPGuidance (`alpha` is ignored)."""
 
     name = "euler-ddp"
-
-    def __init__(
-        self,
-        *,
-        horizon: float = 12.0,
-        dt: float = 0.1,
-        weights: TrackingWeights | None = None,
-        ddp: DDPSettings | None = None,
-    ) -> None:
-        super().__init__("euler", horizon=horizon, dt=dt, weights=weights, ddp=ddp)
+    __init__ = partialmethod(DDPGuidance.__init__, "euler")

@@ -3,15 +3,22 @@
 `central_jacobian(f, x)` differentiates a vector function; `NumDiffDiscretization` wraps a
 discretization and answers `linearize` by central differences of its `step`, so a new system's
 linearization can be checked exactly the way this package's tests check the VI and Euler ones.
+
+A leaf module: it imports nothing of planners, so `planners.discretization` can use it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 
-from planners.discretization import Discretization
+
+class SteppedModel(Protocol):
+    """What `NumDiffDiscretization` differentiates: a one-step map (q, s, u) -> (q', s')."""
+
+    def step(self, q, s, u) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 def central_jacobian(
@@ -35,12 +42,13 @@ def central_jacobian(
 
 
 class NumDiffDiscretization:
-    """Same `step` as the wrapped discretization; `linearize` by central differences.
+    """Same `step` as the wrapped model (a `planners.discretization.Discretization`, say);
+    `linearize` by central differences.
 
     q, s and u are differenced separately, each with its own step scale.
     """
 
-    def __init__(self, model: Discretization, rel_step: float = 1e-6) -> None:
+    def __init__(self, model: SteppedModel, rel_step: float = 1e-6) -> None:
         self.model = model
         self.rel_step = rel_step
 

@@ -39,7 +39,7 @@ from slung_env.sim.load import attachment_point
 from slung_env.sim.rigid_body import quat_to_matrix
 from slung_env.sim.vehicle import hook_position, hook_velocity
 from slung_env.sim.wind import _filter, gust_coefficients
-from slung_env.sim.world import _advance_ticks
+from slung_env.sim.world import KernelParams, _advance_ticks
 
 # prange's loop index is unsigned and the typed lists of generators index with int64: the cast
 # is exact for any env count
@@ -278,35 +278,28 @@ def _world_step(i, s, c, command, rng):
     else:
         for t in range(T):
             winds[t, :] = s.steady_wind[i]
-    status, tick = _advance_ticks(
-        xv,
+    kp = KernelParams(
         s.pveh[i],
-        c.held,
-        s.px[i],
-        s.pv[i],
-        s.node_mass[i],
-        s.xl[i],
-        s.pload[i],
-        commands,
-        winds,
-        s.fc_state[i],
         s.pfc[i],
-        cp,
-        c.gravity,
+        s.pload[i],
+        c.held,
+        s.node_mass[i],
         s.l0[i],
         s.k[i],
         s.c[i],
         s.drag[i],
         s.half_weight[i],
+        c.gravity,
+        cp,
         s.substeps[i],
         s.physics_dt[i],
-        s.forces[i],
-        s.tensions[i],
-        s.R[i],
-        s.last_acceleration[i],
-        s.tick_hook_velocity[i],
-        s.tick_attitude[i],
+        c.line_implicit,
+        c.line_theta,
     )
+    status, tick = _advance_ticks(
+        kp, xv, s.px[i], s.pv[i], s.xl[i], s.fc_state[i], s.forces[i], s.tensions[i], s.R[i],
+        commands, winds, s.last_acceleration[i], s.tick_hook_velocity[i], s.tick_attitude[i],
+    )  # fmt: skip
     if status:
         s.ticks[i] += tick + 1
         s.time[i] = s.ticks[i] * cp

@@ -1,11 +1,11 @@
 """A controller flying a maneuver on a plant, sampled every guidance period.
 
 A plant is anything with `reset(load_position) -> truth`, `step(command, duration) -> truth`,
-`set_load_velocity(velocity)` and `truth()`, whose truth has the attributes `time`, `vehicle_position`,
-`vehicle_velocity`, `vehicle_acceleration`, `vehicle_attitude`, `load_position`,
-`load_velocity` (NED, SI; `slung_env.sim.world.World` and `planners.model_loop.PointMassPlant`
-are two). The controller sees the truth (error-free navigation and load state, the paper's
-Sec. 7.3); the Gymnasium environment adds the sensing.
+`set_load_velocity(velocity)` and `truth()`, whose truth has the attributes `time`,
+`vehicle_position`, `vehicle_velocity`, `vehicle_acceleration`, `vehicle_attitude`,
+`load_position`, `load_velocity` (NED, SI; `slung_env.sim.world.World` and
+`planners.model_loop.PointMassPlant` are two). The controller sees the truth (error-free
+navigation and load state, the paper's Sec. 7.3); the Gymnasium environment adds the sensing.
 """
 
 from __future__ import annotations

@@ -90,6 +90,12 @@ class ControllerBase(ABC):
     def compute_time(self) -> ComputeTimeStats:
         return self._compute_time
 
+    @classmethod
+    def missing_requirement(cls) -> str:
+        """Why this controller cannot run on this machine ("" if it can), e.g. an optional
+        extra that is not installed: studies leave such a controller out, saying why."""
+        return ""
+
     @property
     def task(self) -> Task:
         if self._task is None:
@@ -142,6 +148,12 @@ class ReferenceFollower(ControllerBase):
 def available_controllers() -> dict[str, EntryPoint]:
     """Controller names registered in the entry-point group, mapped to their entry points."""
     return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def missing_requirement(name: str) -> str:
+    """Why the registered controller `name` cannot run here ("" if it can)."""
+    check = getattr(available_controllers()[name].load(), "missing_requirement", None)
+    return check() if callable(check) else ""
 
 
 def make_controller(name: str, **options: Any) -> Controller:

@@ -19,7 +19,7 @@ import numpy as np
 from tqdm import tqdm
 
 from slung_env.env import SlungLoadEnv
-from slung_env.evaluation.bench import BenchmarkTable
+from slung_env.evaluation.benchmarks import BenchmarkTable
 from slung_env.sensing.camera import CameraParams
 
 STEPS, REPEATS = 300, 5  # steps per run, runs per mode (median): full

@@ -24,7 +24,7 @@ import numpy as np
 from tqdm import tqdm
 
 from slung_env.env import SlungLoadEnv
-from slung_env.evaluation.bench import BenchmarkTable
+from slung_env.evaluation.benchmarks import BenchmarkTable
 from slung_env.vector_env import SlungLoadVectorEnv
 
 MANEUVERS = ("hover", "waypoint", "circle")

@@ -40,6 +40,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv, VectorWrapper
 from gymnasium.vector.utils import batch_space
 from gymnasium.wrappers import DtypeObservation, FlattenObservation
 
+from slung_env._validation import positive
 from slung_env.damping import OFFSET_BOUND, DampingGains, damping_command
 
 OFFSET_SCALE = OFFSET_BOUND  # [m] the damping law's offset bound: one action space for both
@@ -163,12 +164,6 @@ def _flatten_batch(space: spaces.Dict, obs: dict, n: int) -> np.ndarray:
 # -- single-env wrappers -------------------------------------------------------------------------
 
 
-def _checked_scale(scale: float) -> float:
-    if not (np.isfinite(scale) and scale > 0):
-        raise ValueError(f"scale: must be a finite number > 0 [m], got {scale!r}")
-    return float(scale)
-
-
 class ReferenceOffsetAction(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
     """Action Box(-1, 1, (3,), float32) -> the (9,) trajectory command; see the module doc.
 
@@ -187,7 +182,7 @@ class ReferenceOffsetAction(gym.ActionWrapper, gym.utils.RecordConstructorArgs):
             self, scale=scale, damping=None if gains is None else gains.as_dict()
         )
         gym.ActionWrapper.__init__(self, env)
-        self.scale = _checked_scale(scale)
+        self.scale = positive("scale", scale, "[m]")
         self.damping = gains
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         self._obs: dict[str, np.ndarray] | None = None
@@ -325,7 +320,7 @@ class VectorReferenceOffsetAction(VectorWrapper):
         damping: DampingGains | Mapping[str, float] | None = None,
     ) -> None:
         super().__init__(env)
-        self.scale = _checked_scale(scale)
+        self.scale = positive("scale", scale, "[m]")
         self.damping = damping_gains(damping)
         self.single_action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

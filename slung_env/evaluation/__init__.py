@@ -3,6 +3,8 @@ reports and benchmarks (`slung-eval`). Controllers and benchmarks are found thro
 points; this package never imports `planners` or `agents`.
 
 study.py (what to run), runner.py (how, on which backend), trace.py and store.py (what is
-written, crash-safe), metrics.py (per-episode scores on the truth), figures.py and report.py
-(the report), bench.py (the benchmarks), cli.py (`slung-eval`).
+written, crash-safe), metrics.py (per-episode scores on the truth), report.py with tables.py,
+report_figures.py, document.py and csv_export.py (the report), paper_results.py (the paper's
+numbers), figures/ (every figure), benchmarks.py (the benchmark contract), cli.py
+(`slung-eval`).
 """

@@ -154,7 +154,7 @@ def _report(directory: Path, html: bool) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    from slung_env.evaluation.bench import run_benchmarks
+    from slung_env.evaluation.benchmarks import run_benchmarks
 
     tables = run_benchmarks(args.names or None, quick=args.quick, progress=not args.no_progress)
     text = "\n\n".join(t.to_markdown() for t in tables)
@@ -187,6 +187,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         parser.exit(130, "slung-eval: interrupted; the finished episodes are saved, rerun the "
                     "same command to resume\n")  # fmt: skip
+
+
+def bench_main(argv: list[str] | None = None) -> int:
+    """`slung-bench [NAME ...]`: the same as `slung-eval bench [NAME ...]`."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    return main(["bench", *argv])
 
 
 if __name__ == "__main__":

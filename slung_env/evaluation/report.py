@@ -2,506 +2,43 @@
 
 Reads the run directory (`store.RunDirectory`): the rows of the finished episodes (small,
 read once) and the traces one at a time for the figures, so the report's memory does not grow
-with the number of episodes either. Writes DIR/report/report.md, report.html and figures/*.png.
+with the number of episodes either. Writes DIR/report/report.md, report.html, episodes.csv
+and figures/*.png.
+
+This module assembles the document; its parts come from `tables` (the numbers),
+`report_figures` (the figure sections), `csv_export` (episodes.csv) and `paper_results` (the
+paper's numbers), and `document` renders it.
 """
 
 from __future__ import annotations
 
-import csv
-import html
-import io
-import json
-import math
 import sys
-from collections import defaultdict
-from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from slung_env.evaluation import figures
+from slung_env.evaluation.csv_export import episodes_csv
+from slung_env.evaluation.document import Image, Part, Table, to_html, to_markdown
+from slung_env.evaluation.report_figures import (
+    MAX_EPISODE_FIGURES,
+    block_figures,
+    compute_histogram,
+    dt_study,
+    learning_curves,
+)
 from slung_env.evaluation.store import REPORT, RunDirectory, atomic_write_text, read_json
-from slung_env.evaluation.study import CONDITIONS, DEFAULT_DT, parse_study
-from slung_env.evaluation.study import Block as StudyBlock
-from slung_env.evaluation.trace import read_trace, trace_problem
-
-PAPER_CYCLE = (1e3 * figures.PAPER_CYCLE_MEAN, 1e3 * figures.PAPER_CYCLE_STD)  # [ms] Fig. 23
-MAX_EPISODE_FIGURES = 24  # paper-layout figures per report; the rest are in the traces
-HISTOGRAM_SAMPLES = 100_000  # per controller: compute times kept for the Fig. 23 histogram
-CONTROLLER_ORDER = ("vi-ddp", "euler-ddp", "ppo", "reference")
-
-
-# ------------------------------------------------------------------------ document
-
-
-@dataclass(frozen=True)
-class Table:
-    headers: Sequence[str]
-    rows: Sequence[Sequence[str]]
-
-
-@dataclass(frozen=True)
-class Image:
-    path: str  # relative to the report
-    caption: str
-
-
-Part = tuple[str, Any]  # ("h1" | "h2" | "h3" | "p", str) | ("table", Table) | ("img", Image)
-
-
-def to_markdown(doc: Iterable[Part]) -> str:
-    out = []
-    for kind, item in doc:
-        if kind in ("h1", "h2", "h3"):
-            out.append("#" * int(kind[1]) + " " + item)
-        elif kind == "p":
-            out.append(item)
-        elif kind == "table":
-            out.append("| " + " | ".join(item.headers) + " |")
-            out.append("|" + "|".join("---" for _ in item.headers) + "|")
-            out.extend("| " + " | ".join(r) + " |" for r in item.rows)
-        elif kind == "img":
-            out.append(f"![{item.caption}]({item.path})\n\n*{item.caption}*")
-        out.append("")
-    return "\n".join(out)
-
-
-def to_html(doc: Iterable[Part], title: str) -> str:
-    e = html.escape
-    body = []
-    for kind, item in doc:
-        if kind in ("h1", "h2", "h3"):
-            body.append(f"<{kind}>{e(item)}</{kind}>")
-        elif kind == "p":
-            body.append(f"<p>{e(item)}</p>")
-        elif kind == "table":
-            head = "".join(f"<th>{e(h)}</th>" for h in item.headers)
-            rows = "".join(
-                "<tr>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>" for r in item.rows
-            )
-            body.append(f"<table><thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>")
-        elif kind == "img":
-            body.append(
-                f'<figure><img src="{e(item.path)}" alt="{e(item.caption)}">'
-                f"<figcaption>{e(item.caption)}</figcaption></figure>"
-            )
-    style = (
-        "body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em}"
-        "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;"
-        "padding:3px 8px;text-align:right}th{background:#eee}td:first-child{text-align:left}"
-        "img{max-width:100%}figcaption{font-style:italic;color:#444}"
-    )
-    return (
-        f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{e(title)}</title>"
-        f"<style>{style}</style></head><body>{''.join(body)}</body></html>"
-    )
-
-
-# ------------------------------------------------------------------------ numbers
-
-
-def _values(rows: Sequence[Mapping], key: str) -> np.ndarray:
-    vals = [r.get(key) for r in rows]
-    return np.array([v for v in vals if isinstance(v, int | float) and math.isfinite(v)], float)
-
-
-def mean_sd(rows: Sequence[Mapping], key: str) -> tuple[float, float, int]:
-    v = _values(rows, key)
-    if v.size == 0:
-        return float("nan"), float("nan"), 0
-    return float(np.mean(v)), float(np.std(v, ddof=1)) if v.size > 1 else 0.0, int(v.size)
-
-
-def fmt(x: float, digits: int = 3) -> str:
-    if not math.isfinite(x):
-        return "-"
-    if x == 0:
-        return "0"
-    magnitude = math.floor(math.log10(abs(x)))
-    decimals = max(0, digits - 1 - magnitude)
-    return f"{x:,.{decimals}f}" if abs(x) >= 1e-3 else f"{x:.1e}"
-
-
-def fmt_mean_sd(rows: Sequence[Mapping], key: str) -> str:
-    mean, sd, n = mean_sd(rows, key)
-    if n == 0:
-        return "-"
-    if sd <= 1e-9 * abs(mean):
-        sd = 0.0  # identical episodes up to round-off
-    return fmt(mean) if n == 1 else f"{fmt(mean)} ± {fmt(sd, 2)}"
-
-
-def _condition_label(cond: Mapping[str, Any]) -> str:
-    parts = [
-        f"{cond['observation_mode']} sensing",
-        "navigation errors" if cond["navigation_errors"] else "error-free navigation",
-    ]
-    if cond["wind_speed"] or cond["turbulence"] != "none":
-        parts.append(f"wind {cond['wind_speed']:g} m/s, {cond['turbulence']} turbulence")
-    if cond["planner_dt"] != DEFAULT_DT:
-        parts.append(f"planner dt {cond['planner_dt']:g} s")
-    if cond["latency"] != "off":
-        parts.append(f"latency {cond['latency']}")
-    return ", ".join(parts)
-
-
-def _ordered(names: Iterable[str]) -> list[str]:
-    names = set(names)
-    known = [c for c in CONTROLLER_ORDER if c in names]
-    return known + sorted(names - set(known))
-
-
-def _select(rows: Sequence[Mapping], **where: Any) -> list[Mapping]:
-    return [r for r in rows if all(r.get(k) == v for k, v in where.items())]
-
-
-# ------------------------------------------------------------------------ sections
-
-SUMMARY_COLUMNS: tuple[tuple[str, str], ...] = (
-    ("RMSE xy [ft]", "rmse_xy_ft"),
-    ("max error [ft]", "max_error_xy_ft"),
-    ("steady state (last 10 s) RMS [ft]", "steady_rms_ft"),
-    ("settling [s]", "settling_time_s"),
-    ("eq. 67 cost", "cost"),
-    ("effort RMS [lbf]", "effort_rms_lbf"),
-    ("estimate error RMS [ft]", "estimate_rmse_xy_ft"),
-    ("compute / call [ms]", "compute_mean_ms"),
-    ("real-time factor", "real_time_factor"),
+from slung_env.evaluation.study import CONDITIONS, parse_study
+from slung_env.evaluation.tables import (
+    comparison_table,
+    kick_table,
+    mean_sd,
+    ordered_controllers,
+    paper_table,
+    select_rows,
 )
+from slung_env.evaluation.trace import trace_problem
 
-
-def _failures(rows: Sequence[Mapping]) -> str:
-    failed = [r for r in rows if r.get("failure")]
-    slack = int(sum(_values(rows, "slack_events")))
-    return f"{len(failed)} / {slack}"
-
-
-def comparison_table(rows: Sequence[Mapping], varying: Sequence[str], block: StudyBlock) -> Table:
-    """One row per (maneuver, varying conditions, controller): mean ± sd over seeds, in the
-    block's order of maneuvers and condition values."""
-    headers = ["maneuver", *varying, "controller", "episodes"]
-    headers += [h for h, _ in SUMMARY_COLUMNS] + ["failures / slack events"]
-    groups: dict[tuple, list[Mapping]] = defaultdict(list)
-    for r in rows:
-        groups[(r["maneuver"], *(r[c] for c in varying), r["controller"])].append(r)
-    order = {c: i for i, c in enumerate(_ordered(r["controller"] for r in rows))}
-
-    def sort_key(k):
-        # a collapsed axis ("default" planner dt of a controller without one) sorts first
-        values = (
-            block.conditions[c].index(v) if v in block.conditions[c] else -1
-            for c, v in zip(varying, k[1:-1], strict=True)
-        )
-        return (block.maneuvers.index(k[0]), *values, order[k[-1]])
-
-    table_rows = []
-    for key in sorted(groups, key=sort_key):
-        g = groups[key]
-        cells = [str(key[0]), *(f"{v:g}" if isinstance(v, float) else str(v) for v in key[1:])]
-        cells.append(str(len(g)))
-        cells += [fmt_mean_sd(g, col) for _, col in SUMMARY_COLUMNS]
-        cells.append(_failures(g))
-        table_rows.append(cells)
-    return Table(headers, table_rows)
-
-
-def kick_table(rows: Sequence[Mapping]) -> Table | None:
-    """Per controller and kick: peak, the amplitude 25-35 s after, decay, settling."""
-    kicked = [r for r in rows if r.get("kicks")]
-    if not kicked:
-        return None
-    n = int(max(_values(kicked, "kicks")))
-    headers = [
-        "controller",
-        "kick",
-        "at [s]",
-        "peak error [ft]",
-        "25-35 s after [ft]",
-        "late / peak",
-        "swing peak [deg]",
-        "settling [s]",
-    ]
-    out = []
-    for c in _ordered(r["controller"] for r in kicked):
-        g = _select(kicked, controller=c)
-        for i in range(1, n + 1):
-            if not _values(g, f"kick{i}_time_s").size:
-                continue
-            cells = [c, str(i), fmt_mean_sd(g, f"kick{i}_time_s")]
-            for suffix in ("peak_ft", "late_ft", "decay", "swing_peak_deg", "settling_s"):
-                cells.append(fmt_mean_sd(g, f"kick{i}_{suffix}"))
-            out.append(cells)
-    return Table(headers, out)
-
-
-@dataclass(frozen=True)
-class PaperResult:
-    what: str
-    paper: str
-    source: str
-    where: Mapping[str, Any]  # row filter
-    metric: str
-    unit: str
-
-
-PAPER_RESULTS = (
-    PaperResult(
-        "unoptimized hover: swing 25-35 s after the 10 ft/s kick",
-        "~12 ft",
-        "Sec. 7.1, Fig. 9",
-        {"controller": "reference", "maneuver": "hover", "navigation_errors": True},
-        "kick2_late_ft",
-        "ft",
-    ),
-    PaperResult(
-        "VI-DDP hover: steady-state error (max, last 10 s)",
-        "< 2.5 ft",
-        "Sec. 7.2, Fig. 12",
-        {"controller": "vi-ddp", "maneuver": "hover", "navigation_errors": True},
-        "steady_max_ft",
-        "ft",
-    ),
-    PaperResult(
-        "VI-DDP hover, error-free navigation: steady-state error (max, last 10 s)",
-        "negligible",
-        "Sec. 7.3, Fig. 18",
-        {"controller": "vi-ddp", "maneuver": "hover", "navigation_errors": False},
-        "steady_max_ft",
-        "ft",
-    ),
-    PaperResult(
-        "VI-DDP hover: load-estimate error (RMS)",
-        "biased by navigation errors",
-        "Sec. 7.2, Fig. 13",
-        {"controller": "vi-ddp", "maneuver": "hover", "navigation_errors": True},
-        "estimate_rmse_xy_ft",
-        "ft",
-    ),
-    PaperResult(
-        "VI-DDP way-point: tracking error (RMS)",
-        "~6 ft in flight",
-        "Sec. 8, Figs. 19-20",
-        {"controller": "vi-ddp", "maneuver": "waypoint", "navigation_errors": True},
-        "rmse_xy_ft",
-        "ft",
-    ),
-    PaperResult(
-        "VI-DDP circle: tracking error (RMS)",
-        "~6 ft in flight",
-        "Sec. 8, Figs. 21-22",
-        {"controller": "vi-ddp", "maneuver": "circle", "navigation_errors": True},
-        "rmse_xy_ft",
-        "ft",
-    ),
-    PaperResult(
-        "VI-DDP optimization cycle (mean ± sd)",
-        f"{PAPER_CYCLE[0]:.1f} ± {PAPER_CYCLE[1]:.1f} ms (Core i7, 2013)",
-        "Sec. 8, Fig. 23",
-        {"controller": "vi-ddp"},
-        "compute_mean_ms",
-        "ms",
-    ),
-)
-
-
-def paper_table(rows: Sequence[Mapping]) -> Table:
-    nominal = {"planner_dt": DEFAULT_DT, "latency": "off", "wind_speed": 0.0}
-    out = []
-    for p in PAPER_RESULTS:
-        g = _select(_select(rows, **nominal), **p.where)
-        here = f"{fmt_mean_sd(g, p.metric)} {p.unit}" if g else "not in this study"
-        if g:
-            modes = sorted({r["observation_mode"] for r in g})
-            episodes = "1 episode" if len(g) == 1 else f"{len(g)} episodes"
-            here += f" ({episodes}, {'/'.join(modes)} sensing)"
-        out.append([p.what, p.paper, here, p.source])
-    return Table(["result", "paper", "this benchmark", "source"], out)
-
-
-# ------------------------------------------------------------------------ figures
-
-
-def _lowest_seed(rows: Sequence[Mapping]) -> dict[str, Mapping]:
-    """Per controller, its finished row with the lowest seed."""
-    best: dict[str, Mapping] = {}
-    for r in rows:
-        c = r["controller"]
-        if c not in best or r["seed"] < best[c]["seed"]:
-            best[c] = r
-    return best
-
-
-def _kick_times(row: Mapping) -> list[float]:
-    n = int(row.get("kicks") or 0)
-    return [row[f"kick{i}_time_s"] for i in range(1, n + 1)]
-
-
-def _figure_name(*parts: Any) -> str:
-    text = "_".join(str(p) for p in parts)
-    return "".join(ch if ch.isalnum() or ch in "-_." else "-" for ch in text) + ".png"
-
-
-def block_figures(
-    run: RunDirectory, rows: Sequence[Mapping], block: str, varying, out: Path, budget: list[int]
-) -> list[Part]:
-    """Comparison and paper-layout figures of one block (lowest seed of each group)."""
-    doc: list[Part] = []
-    with_trace = [r for r in rows if run.trace_path(r["key"]).is_file()]
-    scenes = defaultdict(list)
-    for r in with_trace:
-        scenes[(r["maneuver"], *(str(r[c]) for c in varying))].append(r)
-    for scene, group in sorted(scenes.items()):
-        firsts = _lowest_seed(group)
-        label = ", ".join(scene)
-        traces = {c: read_trace(run.trace_path(firsts[c]["key"])) for c in _ordered(firsts)}
-        name = _figure_name(block, *scene, "all")
-        any_row = next(iter(firsts.values()))
-        figures.plot_maneuver_comparison(traces, label, out / name, _kick_times(any_row))
-        cond = _condition_label(any_row)
-        doc.append(
-            (
-                "img",
-                Image(
-                    f"figures/{name}",
-                    f"{label}: all controllers, seed "
-                    f"{min(r['seed'] for r in firsts.values())} ({cond})",
-                ),
-            )
-        )
-        del traces
-        for c in _ordered(firsts):
-            r = firsts[c]
-            if budget[0] <= 0:
-                break
-            budget[0] -= 1
-            name = _figure_name(block, r["maneuver"], c, *scene[1:])
-            title = f"{c}, {r['maneuver']}, seed {r['seed']} ({_condition_label(r)})"
-            figures.plot_episode(
-                read_trace(run.trace_path(r["key"])), title, out / name, _kick_times(r)
-            )
-            doc.append(
-                (
-                    "img",
-                    Image(
-                        f"figures/{name}",
-                        title + ": the paper's layout "
-                        "(Figs. 9-18): (a), (b) position against the reference, "
-                        "(c) velocities, (d) phase plot, (e) tracking error, "
-                        "(f) load-estimate error",
-                    ),
-                )
-            )
-    return doc
-
-
-def compute_histogram(run: RunDirectory, rows: Sequence[Mapping], out: Path) -> list[Part]:
-    samples: dict[str, list[np.ndarray]] = defaultdict(list)
-    kept: dict[str, int] = defaultdict(int)
-    for r in rows:
-        c = r["controller"]
-        if kept[c] >= HISTOGRAM_SAMPLES or not run.trace_path(r["key"]).is_file():
-            continue
-        with np.load(run.trace_path(r["key"])) as data:
-            ct = data["compute_time"][: HISTOGRAM_SAMPLES - kept[c]]
-        samples[c].append(ct)
-        kept[c] += ct.size
-    if not samples:
-        return []
-    merged = {c: np.concatenate(samples[c]) for c in _ordered(samples)}
-    figures.plot_compute_histograms(merged, out / "compute_time.png")
-    stats = Table(
-        ["controller", "calls", "mean [ms]", "sd [ms]", "median [ms]", "p99 [ms]", "max [ms]"],
-        [
-            [
-                c,
-                str(v.size),
-                *(fmt(1e3 * f(v)) for f in (np.mean, np.std, np.median)),
-                fmt(1e3 * np.percentile(v, 99)),
-                fmt(1e3 * np.max(v)),
-            ]
-            for c, v in merged.items()
-        ],
-    )
-    caption = (
-        "Fig. 23 (a): wall time of each controller call, all episodes; the paper's VI-DDP "
-        f"cycle was {PAPER_CYCLE[0]:.1f} ± {PAPER_CYCLE[1]:.1f} ms"
-    )
-    return [("table", stats), ("img", Image("figures/compute_time.png", caption))]
-
-
-def dt_study(rows: Sequence[Mapping], out: Path) -> list[Part]:
-    swept = [r for r in rows if r["planner_dt"] != DEFAULT_DT]
-    if len({r["planner_dt"] for r in swept}) < 2:
-        return []
-    points = []
-    table_rows = []
-    for c in _ordered(r["controller"] for r in swept):
-        for dt in sorted({r["planner_dt"] for r in swept if r["controller"] == c}):
-            g = _select(swept, controller=c, planner_dt=dt)
-            rmse, rmse_sd, _ = mean_sd(g, "rmse_xy_ft")
-            ct = mean_sd(g, "compute_mean_ms")[0]
-            std = mean_sd(g, "compute_std_ms")[0]
-            points.append(
-                {
-                    "controller": c,
-                    "planner_dt": dt,
-                    "rmse_ft": rmse,
-                    "rmse_ft_sd": rmse_sd,
-                    "compute_mean_ms": ct,
-                    "compute_std_ms": std,
-                }
-            )
-            table_rows.append(
-                [
-                    c,
-                    f"{dt:g}",
-                    fmt_mean_sd(g, "rmse_xy_ft"),
-                    fmt_mean_sd(g, "max_error_xy_ft"),
-                    fmt_mean_sd(g, "cost"),
-                    fmt(ct),
-                    str(len(g)),
-                ]
-            )
-    figures.plot_dt_study(points, out / "dt_study.png")
-    headers = [
-        "controller",
-        "planner dt [s]",
-        "RMSE xy [ft]",
-        "max error [ft]",
-        "eq. 67 cost",
-        "compute / call [ms]",
-        "episodes",
-    ]
-    caption = "The dt study: tracking error and compute time against the knot spacing"
-    return [("table", Table(headers, table_rows)), ("img", Image("figures/dt_study.png", caption))]
-
-
-def learning_curves(run: RunDirectory, out: Path) -> list[Part]:
-    doc: list[Part] = []
-    for name, info in run.controller_info().items():
-        evaluations = info.get("evaluations")
-        if not evaluations:
-            continue
-        path = figures.plot_learning_curve(
-            evaluations, out / f"learning_curve_{name}.png", label=name
-        )
-        text = info.get("summary", "")
-        doc.append(("p", f"{name}: {text}" if text else name))
-        doc.append(
-            (
-                "img",
-                Image(
-                    f"figures/{path.name}",
-                    f"{name}: learning curve (held-out eq. 67 cost per maneuver)",
-                ),
-            )
-        )
-    return doc
-
-
-# ------------------------------------------------------------------------ the report
+__all__ = ["episodes_csv", "write_report"]
 
 
 def write_report(directory: str | Path, html: bool = True) -> Path:
@@ -541,8 +78,8 @@ def write_report(directory: str | Path, html: bool = True) -> Path:
     first_rows = [r for r in rows if r["key"] in {e.key for e in study.block_episodes(first)}]
     summary = {
         m: {
-            c: mean_sd(_select(first_rows, maneuver=m, controller=c), "cost")[:2]
-            for c in _ordered(r["controller"] for r in first_rows)
+            c: mean_sd(select_rows(first_rows, maneuver=m, controller=c), "cost")[:2]
+            for c in ordered_controllers(r["controller"] for r in first_rows)
         }
         for m in first.maneuvers
     }
@@ -646,18 +183,6 @@ def _unreadable_traces(run: RunDirectory, rows: Sequence[Mapping]) -> dict[str, 
         if problem:
             out[r["key"]] = problem
     return out
-
-
-def episodes_csv(rows: Sequence[Mapping]) -> str:
-    """The rows as CSV, columns in order of first appearance (tracebacks left out)."""
-    columns = list(dict.fromkeys(k for r in rows for k in r if k != "error"))
-    buffer = io.StringIO()
-    writer = csv.writer(buffer)
-    writer.writerow(columns)
-    for r in rows:
-        cells = [r.get(c, "") for c in columns]
-        writer.writerow([json.dumps(c) if isinstance(c, dict) else c for c in cells])
-    return buffer.getvalue()
 
 
 def _last_versions(run: RunDirectory) -> str:

@@ -41,6 +41,7 @@ import hashlib
 import inspect
 import itertools
 import json
+import sys
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -48,8 +49,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from slung_env.controllers import available_controllers
+from slung_env.controllers import available_controllers, missing_requirement
 from slung_env.env import DomainRandomization
+from slung_env.evaluation._validation import boolean, choice, number_in
 from slung_env.maneuvers import MANEUVER_NAMES
 from slung_env.sensing.pipeline import SENSING_MODES
 
@@ -66,38 +68,8 @@ RANDOMIZATIONS: dict[str, DomainRandomization | None] = {
 BUILTIN_STUDIES = ("paper", "quick", "robustness")
 
 
-def _choice(allowed: Sequence[str]):
-    def check(field_name: str, value: Any) -> Any:
-        if value not in allowed:
-            raise ValueError(
-                f"{field_name}: unknown value {value!r}; allowed: {', '.join(map(str, allowed))}"
-            )
-        return value
-
-    return check
-
-
-def _boolean(field_name: str, value: Any) -> bool:
-    if isinstance(value, bool):
-        return value
-    if isinstance(value, str) and value.lower() in ("on", "true", "yes", "off", "false", "no"):
-        return value.lower() in ("on", "true", "yes")
-    raise ValueError(f"{field_name}: expected true/false (or on/off), got {value!r}")
-
-
-def _number(field_name: str, value: Any, low: float, high: float, *, open_low: bool = False):
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{field_name}: expected a number, got {value!r}") from None
-    if isinstance(value, bool) or not (low < x <= high if open_low else low <= x <= high):
-        bracket = "(" if open_low else "["
-        raise ValueError(f"{field_name}: must lie in {bracket}{low}, {high}], got {value!r}")
-    return x
-
-
 def _wind_speed(field_name: str, value: Any) -> float:
-    return _number(field_name, value, 0.0, 30.0)  # [m/s] E: beyond 30 m/s nobody flies a load
+    return number_in(field_name, value, 0.0, 30.0)  # [m/s] E: beyond 30 m/s nobody flies a load
 
 
 PLANNER_DT_MIN = 0.01  # [s] 1200 knots over the planners' 12 s horizon
@@ -107,7 +79,7 @@ def _planner_dt(field_name: str, value: Any) -> float | str:
     if value is None or (isinstance(value, str) and value == DEFAULT_DT):
         return DEFAULT_DT
     try:  # [s] E: 10 knots/s at least; below 0.01 s the knots exhaust time and memory
-        return _number(field_name, value, PLANNER_DT_MIN, 1.0)
+        return number_in(field_name, value, PLANNER_DT_MIN, 1.0)
     except ValueError as err:
         raise ValueError(
             f"{err} (the planners' knots are horizon / dt, 1200 over the 12 s horizon at "
@@ -126,17 +98,17 @@ def _latency(field_name: str, value: Any) -> float | str:
             raise ValueError(
                 f"{field_name}: expected 'off', 'measured' or seconds in [0, 1], got {value!r}"
             ) from None
-    return _number(field_name, value, 0.0, 1.0)  # [s] at most the env's one-step latency cap
+    return number_in(field_name, value, 0.0, 1.0)  # [s] at most the env's one-step latency cap
 
 
 CONDITIONS: dict[str, tuple[Any, Any]] = {  # name -> (default, validator)
-    "observation_mode": ("camera", _choice(OBSERVATION_MODES)),
-    "navigation_errors": (True, _boolean),
+    "observation_mode": ("camera", choice(OBSERVATION_MODES)),
+    "navigation_errors": (True, boolean),
     "wind_speed": (0.0, _wind_speed),
-    "turbulence": ("none", _choice(TURBULENCE_LEVELS)),
+    "turbulence": ("none", choice(TURBULENCE_LEVELS)),
     "planner_dt": (DEFAULT_DT, _planner_dt),
     "latency": ("off", _latency),
-    "randomization": ("off", _choice(tuple(RANDOMIZATIONS))),
+    "randomization": ("off", choice(tuple(RANDOMIZATIONS))),
 }
 
 
@@ -349,6 +321,14 @@ def parse_block(d: Mapping[str, Any], index: int = 0) -> Block:
             raise ValueError(
                 f"{where}controllers: unknown {c!r}; registered: {', '.join(sorted(known))}"
             )
+    missing = {c: missing_requirement(c) for c in controllers}
+    missing = {c: why for c, why in missing.items() if why}
+    if missing and len(missing) == len(controllers):
+        reasons = "; ".join(f"{c}: {why}" for c, why in missing.items())
+        raise ValueError(f"{where}controllers: none of them can run here ({reasons})")
+    for c, why in missing.items():
+        print(f"{where}controller {c!r} left out: {why}", file=sys.stderr)
+    controllers = tuple(c for c in controllers if c not in missing)
     maneuvers = _names(d["maneuvers"], f"{where}maneuvers")
     for m in maneuvers:
         if m not in MANEUVER_NAMES:
@@ -383,7 +363,7 @@ def parse_study(d: Mapping[str, Any], source: str = "study") -> Study:
             raise ValueError("block: a study needs at least one [[block]]")
         duration = d.get("duration")
         if duration is not None:
-            duration = _number("duration", duration, 0.0, 3600.0, open_low=True)
+            duration = number_in("duration", duration, 0.0, 3600.0, open_low=True)
         scale = d.get("camera_scale", 1)
         if isinstance(scale, bool) or not isinstance(scale, int) or not 1 <= scale <= 8:
             raise ValueError(f"camera_scale: must be an integer in [1, 8], got {scale!r}")

@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from slung_env.frames import quaternion_to_matrix
-from slung_env.sensing.camera import CameraModel, CameraParams, Renderer
+from slung_env.sensing.camera import CameraModel, CameraParams
 from slung_env.sensing.detector import Detection, DetectorParams, DiskDetector
+from slung_env.sensing.renderer import Renderer
 from slung_env.units import FT
 
 LID_RADIUS = 0.12  # [m]; E: the 0.24 m bucket (docs/parameters.md#load)

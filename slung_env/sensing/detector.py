@@ -13,7 +13,7 @@ diamond is >= t*. So the frame is thresholded at t*, eroded with the diamond str
 element (OpenCV), and the exact sum is evaluated only at the pixels that survive. Both run
 only inside a box that must hold every such diamond: a diamond spans 2 r + 1 rows, so only
 every (2 r + 1)-th row is read to find it. The set of pixels with log S >= min_log_score and
-their scores are identical to the brute force (`brute_force_log_score`, tested), because the
+their scores are identical to the brute force (tests/slung_env/detector_reference.py), because the
 compiled sum adds the same table entries in the same order.
 
 Then, per candidate, the ring test: the ring of pixels just outside the expected lid must
@@ -37,13 +37,8 @@ import numpy as np
 from numba import njit
 from scipy.special import log_ndtr
 
+from slung_env._validation import gray_image, in_interval, integer, positive
 from slung_env.sensing.camera import CameraModel, CameraParams
-
-
-def _number(name: str, value, low: float = -math.inf, high: float = math.inf) -> None:
-    ok = isinstance(value, int | float | np.integer | np.floating) and not isinstance(value, bool)
-    if not (ok and np.isfinite(value) and low <= value <= high):
-        raise ValueError(f"{name}: must be a finite number in [{low}, {high}], got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -98,17 +93,15 @@ class DetectorParams:
     nominal_range: float = 14.02  # [m] camera -> lid if none is given; Sec. 4 (46 ft line)
 
     def __post_init__(self) -> None:
-        _number("mu", self.mu, 0.0, 255.0)
-        _number("sigma", self.sigma, 0.0)
-        if self.sigma <= 0:
-            raise ValueError(f"sigma: must be > 0 [gray], got {self.sigma!r}")
+        in_interval("mu", self.mu, 0.0, 255.0)
+        positive("sigma", self.sigma, "[gray]")
         if self.radius is not None and (
             isinstance(self.radius, bool)
             or not isinstance(self.radius, int | np.integer)
             or self.radius < 1
         ):
             raise ValueError(f"radius: must be None or an integer >= 1 [px], got {self.radius!r}")
-        _number("radius_margin", self.radius_margin, 0.0)
+        in_interval("radius_margin", self.radius_margin, 0.0)
         if not (isinstance(self.min_log_score, int | float) and self.min_log_score <= 0.0) or (
             math.isnan(self.min_log_score)
         ):
@@ -116,12 +109,12 @@ class DetectorParams:
                 f"min_log_score: must be a number in [-inf, 0] (log S <= 0), "
                 f"got {self.min_log_score!r}"
             )
-        _number("ring_margin", self.ring_margin, 0.0)
-        _number("ring_max", self.ring_max, 0.0, 255.0)
+        in_interval("ring_margin", self.ring_margin, 0.0)
+        in_interval("ring_max", self.ring_max, 0.0, 255.0)
         if self.ring_max >= self.mu:
             raise ValueError(f"ring_max: must be below mu = {self.mu}, got {self.ring_max!r}")
-        _number("ring_max_bright_fraction", self.ring_max_bright_fraction, 0.0, 1.0)
-        _number("min_area_fraction", self.min_area_fraction, 0.0, 1.0)
+        in_interval("ring_max_bright_fraction", self.ring_max_bright_fraction, 0.0, 1.0)
+        in_interval("min_area_fraction", self.min_area_fraction, 0.0, 1.0)
         if not (isinstance(self.max_outer_fraction, int | float) and self.max_outer_fraction >= 0):
             raise ValueError(
                 f"max_outer_fraction: must be a number >= 0 (inf: no isolation test), "
@@ -129,10 +122,8 @@ class DetectorParams:
             )
         if not isinstance(self.line_fallback, bool):
             raise ValueError(f"line_fallback: must be a bool, got {self.line_fallback!r}")
-        for name in ("max_blobs", "window"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-                raise ValueError(f"{name}: must be an integer >= 1, got {value!r}")
+        integer("max_blobs", self.max_blobs)
+        integer("window", self.window)
         if self.color is not None:
             try:
                 c = np.asarray(self.color, dtype=np.float64)
@@ -141,10 +132,8 @@ class DetectorParams:
             if c.shape != (3,) or not np.all(np.isfinite(c)) or np.any((c < 0) | (c > 255)):
                 raise ValueError(f"color: must be None or 3 values in [0, 255], got {self.color}")
             object.__setattr__(self, "color", tuple(float(v) for v in c))
-        _number("lid_radius", self.lid_radius, 0.0)
-        _number("nominal_range", self.nominal_range, 0.0)
-        if self.lid_radius <= 0 or self.nominal_range <= 0:
-            raise ValueError("lid_radius, nominal_range: must be > 0 [m]")
+        positive("lid_radius", self.lid_radius, "[m]")
+        positive("nominal_range", self.nominal_range, "[m]")
 
 
 @dataclass(frozen=True)
@@ -169,8 +158,7 @@ class Detection:
 
 def diamond_offsets(r: int) -> np.ndarray:
     """Eq. 62: the offsets (i, j) with |i| + |j| <= r, shape (2 r^2 + 2 r + 1, 2), rows first."""
-    if isinstance(r, bool) or not isinstance(r, int | np.integer) or r < 1:
-        raise ValueError(f"r: must be an integer >= 1, got {r!r}")
+    integer("r", r)
     return np.array(
         [(i, j) for i in range(-r, r + 1) for j in range(-(r - abs(i)), r - abs(i) + 1)],
         dtype=np.int64,
@@ -190,34 +178,6 @@ def gray_floor(table: np.ndarray, min_log_score: float) -> int:
     """t*: the lowest gray level whose own log-CDF is >= min_log_score (256: none)."""
     ok = np.nonzero(table >= min_log_score)[0]
     return int(ok[0]) if ok.size else 256
-
-
-def _check_gray(name: str, image, shape: tuple[int, int] | None = None) -> np.ndarray:
-    if not isinstance(image, np.ndarray) or image.dtype != np.uint8 or image.ndim != 2:
-        got = type(image).__name__
-        if isinstance(image, np.ndarray):
-            got = f"{image.dtype} array of shape {image.shape}"
-        raise ValueError(f"{name}: must be a 2-D uint8 array, got {got}")
-    if shape is not None and image.shape != shape:
-        raise ValueError(f"{name}: expected shape {shape} (the camera's image), got {image.shape}")
-    return image
-
-
-def brute_force_log_score(image, r: int, mu: float, sigma: float) -> np.ndarray:
-    """Reference log S of eq. 61 at every pixel, (rows, cols) float64, -inf where the diamond
-    leaves the image. Plain numpy, one shifted add per diamond offset (small images)."""
-    img = _check_gray("image", image)
-    offsets = diamond_offsets(r)
-    logs = log_ndtr((img.astype(np.float64) - mu) / sigma)
-    rows, cols = img.shape
-    out = np.full((rows, cols), -np.inf)
-    if rows < 2 * r + 1 or cols < 2 * r + 1:
-        return out
-    acc = np.zeros((rows - 2 * r, cols - 2 * r))
-    for i, j in offsets:
-        acc += logs[r + i : rows - r + i, r + j : cols - r + j]
-    out[r : rows - r, r : cols - r] = acc
-    return out
 
 
 @lru_cache(maxsize=64)
@@ -368,7 +328,7 @@ def candidate_log_scores(
     rows, cols : (n,) int64, row-major order; scores : (n,) float64, exactly the brute
     force's values there.
     """
-    img = _check_gray("image", image)
+    img = gray_image("image", image)
     table = log_cdf_table(mu, sigma)
     offsets, _ = _diamond(r)
     rows, cols = _eroded(_bright_box(img, gray_floor(table, min_log_score), r, r), r)
@@ -441,9 +401,7 @@ class DiskDetector:
     def semi_axes(self, expected_radius_px: float | None = None) -> tuple[float, float]:
         """The lid's expected semi-axes in rendered pixels (along columns, along rows)."""
         a = self._default_radius_px if expected_radius_px is None else expected_radius_px
-        _number("expected_radius_px", a, 0.0)
-        if a <= 0:
-            raise ValueError(f"expected_radius_px: must be > 0 [px], got {a!r}")
+        positive("expected_radius_px", a, "[px]")
         a_c = a / self.camera.params.scale
         return a_c, a_c / self.camera.row_factor
 
@@ -467,7 +425,7 @@ class DiskDetector:
     def _gray(self, image) -> np.ndarray:
         shape = self.camera.image_shape
         if self._ref is None:
-            return _check_gray("image", image, shape)
+            return gray_image("image", image, shape)
         if (
             not isinstance(image, np.ndarray)
             or image.dtype != np.uint8
@@ -605,7 +563,6 @@ __all__ = [
     "Detection",
     "DetectorParams",
     "DiskDetector",
-    "brute_force_log_score",
     "candidate_log_scores",
     "diamond_offsets",
     "gray_floor",

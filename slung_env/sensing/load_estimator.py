@@ -86,7 +86,7 @@ from typing import Any, Literal, get_args
 import numpy as np
 from numba import njit
 
-from slung_env._validation import vector3
+from slung_env._validation import positive, vector3
 from slung_env.frames import quaternion_to_matrix
 from slung_env.sensing.ukf import MerweSigmaPoints, UnscentedKalmanFilter
 from slung_env.units import FT
@@ -100,16 +100,6 @@ def _model_flag(model: str) -> bool:
     if model not in get_args(SwingModel):
         raise ValueError(f"model: must be one of {get_args(SwingModel)}, got {model!r}")
     return model == "exact"
-
-
-def _positive(name: str, value: Any) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: must be a finite number > 0, got {value!r}") from None
-    if not (np.isfinite(v) and v > 0):
-        raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
-    return v
 
 
 # -- process model ----------------------------------------------------------------------------
@@ -520,7 +510,7 @@ class LoadEstimatorParams:
             "initial_angle_sigma",
             "initial_rate_sigma",
         ):
-            _positive(name, getattr(self, name))
+            positive(name, getattr(self, name))
         for name in ("pixel_error", "detector_jitter"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
@@ -551,7 +541,7 @@ class LoadEstimatorParams:
 
     def process_covariance(self, dt: float) -> np.ndarray:
         """Q (4, 4) over dt [s] > 0 for white swing-acceleration noise of PSD q."""
-        dt = _positive("dt", dt)
+        dt = positive("dt", dt)
         q = self.swing_acceleration_psd
         block = q * np.array([[dt**3 / 3.0, dt**2 / 2.0], [dt**2 / 2.0, dt]])
         return np.kron(block, np.eye(2))
@@ -634,7 +624,7 @@ class LoadEstimator:
         usually below the navigation noise and the caller may pass the former alone.
         """
         a = np.ascontiguousarray(vector3("acceleration_hook_ned", acceleration_hook_ned))
-        dt = _positive("dt", dt)
+        dt = positive("dt", dt)
         if dt != self._Q_dt:
             self.filter.Q = self.params.process_covariance(dt)
             self._Q_dt = dt
@@ -650,7 +640,7 @@ class LoadEstimator:
         a = np.ascontiguousarray(accelerations, dtype=np.float64)
         if a.ndim != 2 or a.shape[1] != 3 or not np.all(np.isfinite(a)):
             raise ValueError(f"accelerations: expected a finite (k, 3) array, got {a.shape}")
-        dt = _positive("dt", dt)
+        dt = positive("dt", dt)
         if dt != self._Q_dt:
             self.filter.Q = self.params.process_covariance(dt)
             self._Q_dt = dt

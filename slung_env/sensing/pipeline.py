@@ -34,7 +34,7 @@ from numba import njit
 
 from slung_env._validation import require_fields
 from slung_env.frames import quaternion_to_matrix
-from slung_env.sensing.camera import CameraParams
+from slung_env.sensing.camera import FRAME_LATENCY, FRAME_PERIOD, CameraParams
 from slung_env.sensing.detector import DetectorParams
 from slung_env.sensing.load_estimator import (
     LoadEstimator,
@@ -46,8 +46,6 @@ from slung_env.sim.rigid_body import quat_to_matrix
 
 SensingMode = Literal["camera", "synthetic", "true"]
 SENSING_MODES = ("camera", "synthetic", "true")
-FRAME_PERIOD = 0.133  # [s] one frame processed per 0.133 s; Sec. 8
-FRAME_LATENCY = 0.133  # [s] its processing time; Sec. 8
 
 
 @dataclass(frozen=True)

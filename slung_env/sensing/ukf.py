@@ -45,6 +45,8 @@ from typing import Any
 
 import numpy as np
 
+from slung_env._validation import finite_array
+
 ResidualFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 MeanFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -53,25 +55,13 @@ class FilterError(RuntimeError):
     """The filter produced a non-finite or non-positive-definite quantity."""
 
 
-def _finite_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: must be a finite float array of shape {shape}") from None
-    if arr.shape != shape:
-        raise ValueError(f"{name}: expected shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: must be finite, got {arr}")
-    return arr
-
-
 def check_spd(name: str, value: Any, n: int) -> np.ndarray:
     """`value` as a symmetric positive-definite float64 (n, n) array, else ValueError.
 
     Symmetry is checked to a relative 1e-9 of the largest entry; the returned copy is
     exactly symmetric and read-only.
     """
-    arr = _finite_array(name, value, (n, n))
+    arr = finite_array(name, value, (n, n))
     scale = max(float(np.max(np.abs(arr))), np.finfo(float).tiny)
     if np.max(np.abs(arr - arr.T)) > 1e-9 * scale:
         raise ValueError(f"{name}: must be symmetric positive definite, got a non-symmetric {arr}")
@@ -213,7 +203,7 @@ class UnscentedKalmanFilter:
             raise ValueError(f"points: must be a MerweSigmaPoints, got {type(points).__name__}")
         n = points.n
         self.fx, self.hx, self.points = fx, hx, points
-        self._x = _finite_array("x0", x0, (n,))
+        self._x = finite_array("x0", x0, (n,))
         self._P = check_spd("P0", P0, n).copy()
         self._chol = np.linalg.cholesky(self._P)  # lower factor of _P, kept with it
         self._Q = check_spd("Q", Q, n)
@@ -267,7 +257,7 @@ class UnscentedKalmanFilter:
     def reset(self, x0: Any, P0: Any) -> None:
         """Restart from mean x0 : (n,) and covariance P0 : (n, n) SPD."""
         n = self.dim_x
-        x, P = _finite_array("x0", x0, (n,)), check_spd("P0", P0, n).copy()
+        x, P = finite_array("x0", x0, (n,)), check_spd("P0", P0, n).copy()
         self._x, self._P, self._chol = x, P, np.linalg.cholesky(P)
         self.x_prior, self.P_prior = x.copy(), P.copy()
         self.x_post, self.P_post = x.copy(), P.copy()
@@ -310,7 +300,7 @@ class UnscentedKalmanFilter:
         if z is None:
             return
         m = self.dim_z
-        z = _finite_array("z", z, (m,))
+        z = finite_array("z", z, (m,))
         Rk = self._R if R is None else check_spd("R", R, m)
         chol = self._chol
         sigmas = self.points._points(self._x, chol)

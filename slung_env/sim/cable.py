@@ -66,7 +66,7 @@ class CableParams:
 
     length: float = 46.0 * FT  # L [m] = 14.02; Sec. 4; within CABLE_LENGTH_RANGE (why there)
     # n; E: the kicked hover's load 1.6 cm (explicit) or 1.9 cm (implicit, 5 ms) from a
-    # 40-segment line's, at 400x or 940x real time (README study, `slung-eval bench world`)
+    # 40-segment line's, at 400x or 940x real time (docs/world.md, `slung-eval bench world`)
     segments: int = 5
     # rho [kg/m]; E: 1/4 in braided nylon (docs/parameters.md#line, the density row)
     linear_density: float = 0.025

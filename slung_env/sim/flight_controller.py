@@ -64,6 +64,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from slung_env._validation import in_interval
 from slung_env.observation import ACTION_SIZE, split_action
 from slung_env.sim.vehicle import (
     P_GRAVITY,
@@ -75,7 +76,6 @@ from slung_env.sim.vehicle import (
     P_MAX_THRUST,
     P_MIN_THRUST,
     VehicleParams,
-    _in_range,
     _param_vector,
     validate_state,
 )
@@ -170,7 +170,7 @@ class FlightControllerParams:
         def put(name: str, value: Any) -> None:
             object.__setattr__(self, name, value)
 
-        put("rate", _in_range("rate", self.rate, 0.0, open_low=True))
+        put("rate", in_interval("rate", self.rate, 0.0, open_low=True))
         for name in (
             "position_frequency",
             "attitude_frequency",
@@ -178,22 +178,23 @@ class FlightControllerParams:
             "max_speed",
             "max_climb_rate",
         ):
-            put(name, _in_range(name, getattr(self, name), 0.0, open_low=True))
+            put(name, in_interval(name, getattr(self, name), 0.0, open_low=True))
         put(
             "position_damping",
-            _in_range("position_damping", self.position_damping, 0.0, 5.0, open_low=True),
+            in_interval("position_damping", self.position_damping, 0.0, 5.0, open_low=True),
         )
         put(
-            "max_tilt", _in_range("max_tilt", self.max_tilt, 0.0, math.radians(60.0), open_low=True)
+            "max_tilt",
+            in_interval("max_tilt", self.max_tilt, 0.0, math.radians(60.0), open_low=True),
         )
         if not isinstance(self.adaptive, bool | np.bool_):
             raise ValueError(f"adaptive: must be True or False, got {self.adaptive!r}")
         put("adaptive", bool(self.adaptive))
-        put("adaptive_gain", _in_range("adaptive_gain", self.adaptive_gain, 0.0, self.rate))
-        put("adaptive_limit", _in_range("adaptive_limit", self.adaptive_limit, 0.0))
+        put("adaptive_gain", in_interval("adaptive_gain", self.adaptive_gain, 0.0, self.rate))
+        put("adaptive_limit", in_interval("adaptive_limit", self.adaptive_limit, 0.0))
         put(
             "load_weight_feedforward",
-            _in_range("load_weight_feedforward", self.load_weight_feedforward, 0.0),
+            in_interval("load_weight_feedforward", self.load_weight_feedforward, 0.0),
         )
 
     @property

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from slung_env._validation import finite, in_interval, triple
 from slung_env._validation import vector3 as _vector3
 from slung_env.sim.rigid_body import quat_to_matrix
 
@@ -124,48 +125,6 @@ P_GRAVITY = 25  # [m/s^2]
 VEHICLE_PARAM_SIZE = 26
 
 
-# ----------------------------------------------------------------------------- validation
-
-
-def _number(name: str, value: Any) -> float:
-    """`value` as a finite float, else ValueError naming `name`."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        v = math.nan
-    if isinstance(value, bool) or not math.isfinite(v):
-        raise ValueError(f"{name}: must be a finite number, got {value!r}")
-    return v
-
-
-def _in_range(
-    name: str, value: Any, low: float, high: float = math.inf, *, open_low: bool = False
-) -> float:
-    """`value` as a float in [low, high] (or (low, high] when open_low), else ValueError."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        v = math.nan
-    ok = math.isfinite(v) and (v > low if open_low else v >= low) and v <= high
-    if isinstance(value, bool) or not ok:
-        bracket = "(" if open_low else "["
-        raise ValueError(f"{name}: must lie in {bracket}{low}, {high}], got {value!r}")
-    return v
-
-
-def _triple(name: str, value: Any, low: float = -math.inf, *, open_low: bool = False) -> tuple:
-    """`value` as a tuple of 3 floats, each > low (open_low) or >= low, else ValueError."""
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: must be 3 finite numbers, got {value!r}") from None
-    if arr.shape != (3,):
-        raise ValueError(f"{name}: expected 3 numbers, got shape {arr.shape}")
-    for i, v in enumerate(arr):
-        _in_range(f"{name}[{i}]", v, low, open_low=open_low)
-    return tuple(float(v) for v in arr)
-
-
 # ----------------------------------------------------------------------------- parameters
 
 
@@ -209,7 +168,7 @@ class VehicleParams:
     drag_area: tuple[float, float, float] = (0.5, 1.2, 0.8)
     air_density: float = 1.225  # [kg/m^3] F: ISA sea level
     # body CG -> hook [m]; E: a belly hook on a ~0.4 m deep fuselage with the CG near its
-    # middle. The swing's decay is sensitive to it (README: 0.5 m makes the unoptimized
+    # middle. The swing's decay is sensitive to it (docs/world.md: 0.5 m makes the unoptimized
     # swing grow, 0.2 m decays slowly, 0 faster): sweep it
     hook_offset: tuple[float, float, float] = (0.0, 0.0, 0.2)
     # body CG -> camera [m] E: forward under the nose (downward camera, paper Sec. 4)
@@ -219,8 +178,8 @@ class VehicleParams:
         def put(name: str, value: Any) -> None:
             object.__setattr__(self, name, value)
 
-        put("mass", _in_range("mass", self.mass, 0.0, open_low=True))
-        inertia = _triple("inertia", self.inertia, 0.0, open_low=True)
+        put("mass", in_interval("mass", self.mass, 0.0, open_low=True))
+        inertia = triple("inertia", self.inertia, 0.0, open_low=True)
         a, b, c = inertia
         if a + b < c or b + c < a or c + a < b:
             raise ValueError(
@@ -229,24 +188,24 @@ class VehicleParams:
             )
         put("inertia", inertia)
         for name in ("thrust_time_constant", "moment_time_constant", "thrust_rate_limit"):
-            put(name, _in_range(name, getattr(self, name), 0.0, open_low=True))
-        put("min_thrust", _in_range("min_thrust", self.min_thrust, 0.0))
+            put(name, in_interval(name, getattr(self, name), 0.0, open_low=True))
+        put("min_thrust", in_interval("min_thrust", self.min_thrust, 0.0))
         weight = self.mass * GRAVITY
-        put("max_thrust", _in_range("max_thrust", self.max_thrust, weight, open_low=True))
+        put("max_thrust", in_interval("max_thrust", self.max_thrust, weight, open_low=True))
         if self.min_thrust >= weight:
             raise ValueError(
                 f"min_thrust: must lie in [0, {weight}) (below the weight mass*g), "
                 f"got {self.min_thrust!r}"
             )
-        put("max_moment", _triple("max_moment", self.max_moment, 0.0, open_low=True))
+        put("max_moment", triple("max_moment", self.max_moment, 0.0, open_low=True))
         put(
             "moment_rate_limit",
-            _triple("moment_rate_limit", self.moment_rate_limit, 0.0, open_low=True),
+            triple("moment_rate_limit", self.moment_rate_limit, 0.0, open_low=True),
         )
-        put("drag_area", _triple("drag_area", self.drag_area, 0.0))
-        put("air_density", _in_range("air_density", self.air_density, 0.0))
-        put("hook_offset", _triple("hook_offset", self.hook_offset))
-        put("camera_offset", _triple("camera_offset", self.camera_offset))
+        put("drag_area", triple("drag_area", self.drag_area, 0.0))
+        put("air_density", in_interval("air_density", self.air_density, 0.0))
+        put("hook_offset", triple("hook_offset", self.hook_offset))
+        put("camera_offset", triple("camera_offset", self.camera_offset))
 
     @property
     def weight(self) -> float:
@@ -300,17 +259,20 @@ def _clip(v, lo, hi):
     return min(max(v, lo), hi)
 
 
-@njit(cache=True)
-def _lag_rate(actual, cmd, lo, hi, tau, rate):
-    """Derivative of a first-order lag towards clip(cmd, lo, hi), limited to +-rate."""
-    return _clip((_clip(cmd, lo, hi) - actual) / tau, -rate, rate)
+_ACTUATORS = 4  # thrust, then the moments L, M, N: the contiguous states x[_THRUST + k]
 
 
 @njit(cache=True)
-def _lag_advance(actual, cmd, lo, hi, tau, rate, dt):
-    """The lag over dt, exactly (1 - exp(-dt/tau)), with the change limited to rate*dt."""
-    change = (_clip(cmd, lo, hi) - actual) * (1.0 - math.exp(-dt / tau))
-    return actual + _clip(change, -rate * dt, rate * dt)
+def _actuator(x, thrust_cmd, moment_cmd, p, k):
+    """Actuator k (0: thrust [N], 1-3: moments L, M, N [N m]) of state x: (its state, its
+    command saturated to the authority limits, time constant [s], rate limit [per s])."""
+    if k == 0:
+        target = _clip(thrust_cmd, p[P_MIN_THRUST], p[P_MAX_THRUST])
+        return x[_THRUST], target, p[P_THRUST_TIME_CONSTANT], p[P_THRUST_RATE_LIMIT]
+    i = k - 1
+    limit = p[P_MAX_MOMENT + i]
+    target = _clip(moment_cmd[i], -limit, limit)
+    return x[_MOMENT + i], target, p[P_MOMENT_TIME_CONSTANT], p[P_MOMENT_RATE_LIMIT + i]
 
 
 @njit(cache=True)
@@ -386,24 +348,9 @@ def vehicle_derivative(x, thrust_cmd, moment_cmd, hook_force_ned, wind_ned, p, d
     dx[_QUAT + 1] = 0.5 * (w * w0 + b * w2 - c * w1)
     dx[_QUAT + 2] = 0.5 * (w * w1 + c * w0 - a * w2)
     dx[_QUAT + 3] = 0.5 * (w * w2 + a * w1 - b * w0)
-    dx[_THRUST] = _lag_rate(
-        x[_THRUST],
-        thrust_cmd,
-        p[P_MIN_THRUST],
-        p[P_MAX_THRUST],
-        p[P_THRUST_TIME_CONSTANT],
-        p[P_THRUST_RATE_LIMIT],
-    )
-    for i in range(3):
-        limit = p[P_MAX_MOMENT + i]
-        dx[_MOMENT + i] = _lag_rate(
-            x[_MOMENT + i],
-            moment_cmd[i],
-            -limit,
-            limit,
-            p[P_MOMENT_TIME_CONSTANT],
-            p[P_MOMENT_RATE_LIMIT + i],
-        )
+    for k in range(_ACTUATORS):  # first-order lags, rate-limited
+        actual, target, tau, rate = _actuator(x, thrust_cmd, moment_cmd, p, k)
+        dx[_THRUST + k] = _clip((target - actual) / tau, -rate, rate)
 
 
 @njit(cache=True)
@@ -415,26 +362,10 @@ def vehicle_step(x, thrust_cmd, moment_cmd, hook_force_ned, wind_ned, p, dt):
     attitude rotated exactly by the new rates over dt, then normalized. Arguments as
     `vehicle_derivative` (dt > 0 [s] instead of dx).
     """
-    x[_THRUST] = _lag_advance(
-        x[_THRUST],
-        thrust_cmd,
-        p[P_MIN_THRUST],
-        p[P_MAX_THRUST],
-        p[P_THRUST_TIME_CONSTANT],
-        p[P_THRUST_RATE_LIMIT],
-        dt,
-    )
-    for i in range(3):
-        limit = p[P_MAX_MOMENT + i]
-        x[_MOMENT + i] = _lag_advance(
-            x[_MOMENT + i],
-            moment_cmd[i],
-            -limit,
-            limit,
-            p[P_MOMENT_TIME_CONSTANT],
-            p[P_MOMENT_RATE_LIMIT + i],
-            dt,
-        )
+    for k in range(_ACTUATORS):  # the lags exactly over dt, the change rate-limited
+        actual, target, tau, rate = _actuator(x, thrust_cmd, moment_cmd, p, k)
+        change = (target - actual) * (1.0 - math.exp(-dt / tau))
+        x[_THRUST + k] = actual + _clip(change, -rate * dt, rate * dt)
     acc = np.empty(3)
     omega_dot = np.empty(3)
     _dynamics(x, hook_force_ned, wind_ned, p, acc, omega_dot)
@@ -533,7 +464,7 @@ def hover_state(position, p, *, extra_weight: float = 0.0) -> np.ndarray:
     """
     pos = _vector3("position", position)
     pv = _param_vector(p)
-    w = _number("extra_weight", extra_weight)
+    w = finite("extra_weight", extra_weight)
     thrust = pv[P_MASS] * pv[P_GRAVITY] + w
     if not pv[P_MIN_THRUST] <= thrust <= pv[P_MAX_THRUST]:
         raise ValueError(

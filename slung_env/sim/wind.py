@@ -79,6 +79,7 @@ import scipy.linalg
 from numba import njit
 from numpy.typing import ArrayLike
 
+from slung_env._validation import finite, nonnegative, positive
 from slung_env.units import FT
 
 __all__ = [
@@ -133,37 +134,6 @@ _STATE_SIZE = 5  # u, (v1, v2), (w1, w2)
 # ----------------------------------------------------------------------------- validation
 
 
-def _real(name: str, value: Any) -> float:
-    """Return `value` as a float (not a bool), else raise ValueError naming it."""
-    if isinstance(value, bool):
-        raise ValueError(f"{name}: must be a real number, got {value!r}")
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: must be a real number, got {value!r}") from None
-
-
-def _finite(name: str, value: Any, unit: str) -> float:
-    v = _real(name, value)
-    if not math.isfinite(v):
-        raise ValueError(f"{name}: must be a finite number {unit}, got {value!r}")
-    return v
-
-
-def _positive(name: str, value: Any, unit: str) -> float:
-    v = _real(name, value)
-    if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"{name}: must be a finite number > 0 {unit}, got {value!r}")
-    return v
-
-
-def _nonnegative(name: str, value: Any, unit: str) -> float:
-    v = _real(name, value)
-    if not (math.isfinite(v) and v >= 0.0):
-        raise ValueError(f"{name}: must be a finite number >= 0 {unit}, got {value!r}")
-    return v
-
-
 def _generator(rng: Any) -> np.random.Generator:
     if isinstance(rng, np.random.Generator):
         return rng
@@ -198,14 +168,14 @@ class WindParams:
     w20: float | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "speed", _nonnegative("speed", self.speed, "[m/s]"))
-        object.__setattr__(self, "direction", _finite("direction", self.direction, "[rad]"))
+        object.__setattr__(self, "speed", nonnegative("speed", self.speed, "[m/s]"))
+        object.__setattr__(self, "direction", finite("direction", self.direction, "[rad]"))
         if not isinstance(self.turbulence, str) or self.turbulence not in TURBULENCE_LEVELS:
             raise ValueError(
                 f"turbulence: must be one of {TURBULENCE_LEVELS}, got {self.turbulence!r}"
             )
         if self.w20 is not None:
-            object.__setattr__(self, "w20", _nonnegative("w20", self.w20, "[m/s]"))
+            object.__setattr__(self, "w20", nonnegative("w20", self.w20, "[m/s]"))
 
     @property
     def w20_effective(self) -> float:
@@ -268,7 +238,7 @@ def dryden_scales(altitude: float, w20: float) -> DrydenScales:
     >>> round(s.length_u), round(s.sigma_u / s.sigma_w, 2)
     (152, 1.72)
     """
-    return _scales(_positive("altitude", altitude, "[m]"), _nonnegative("w20", w20, "[m/s]"))
+    return _scales(positive("altitude", altitude, "[m]"), nonnegative("w20", w20, "[m/s]"))
 
 
 def dryden_psd(
@@ -305,7 +275,7 @@ def dryden_psd(
     if not np.all(np.isfinite(w) & (w >= 0.0)):
         raise ValueError("omega: must be finite numbers >= 0 [rad/s]")
     s = dryden_scales(altitude, w20)
-    v = max(_nonnegative("airspeed", airspeed, "[m/s]"), AIRSPEED_FLOOR)
+    v = max(nonnegative("airspeed", airspeed, "[m/s]"), AIRSPEED_FLOOR)
     sigma, length = {
         "u": (s.sigma_u, s.length_u),
         "v": (s.sigma_v, s.length_v),
@@ -485,9 +455,9 @@ class DrydenTurbulence:
         return dryden_scales(altitude, self._w20)
 
     def _coefficients(self, dt: Any, altitude: Any, airspeed: Any) -> tuple:
-        dt = _positive("dt", dt, "[s]")
-        altitude = _positive("altitude", altitude, "[m]")
-        airspeed = _nonnegative("airspeed", airspeed, "[m/s]")
+        dt = positive("dt", dt, "[s]")
+        altitude = positive("altitude", altitude, "[m]")
+        airspeed = nonnegative("airspeed", airspeed, "[m/s]")
         return (*gust_coefficients(dt, altitude, airspeed, self._w20), self._cos, self._sin)
 
     def step(self, dt: float, altitude: float, airspeed: float) -> np.ndarray:

@@ -57,7 +57,7 @@ it only through the sensing layer.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -219,128 +219,99 @@ class TickSamples:
         return np.diff(velocities, axis=0) / self.period
 
 
+class KernelParams(NamedTuple):
+    """A World's constants, as its compiled step reads them (`World.kernel_params`); SI units."""
+
+    vehicle: np.ndarray  # (VEHICLE_PARAM_SIZE,) VehicleParams.vector(), the world's gravity
+    controller: np.ndarray  # (FC_PARAM_SIZE,) FlightControllerParams.vector()
+    load: np.ndarray  # (9,) LoadParams.vector() with half a node's mass at the lid
+    held: bool  # the vehicle is pinned (WorldParams.vehicle_mode == "held")
+    node_mass: float  # [kg] of each internal node of the line
+    segment_length: float  # [m] unstretched, l0
+    stiffness: float  # [N/m] of a segment, k
+    damping: float  # [N s/m] of a segment, c
+    drag_factor: float  # [kg/m] 1/2 rho C_D d l0 of a segment
+    half_segment_weight: float  # [N] the top half segment's weight, carried by the hook
+    gravity: float  # [m/s^2]
+    control_period: float  # [s] of the flight controller
+    substeps: int  # physics steps per control period
+    dt: float  # [s] the physics step, control_period / substeps
+    implicit: bool  # WorldParams.line_integrator == "implicit"
+    theta: float  # [-] WorldParams.implicit_theta
+
+
+class _ImplicitScratch(NamedTuple):
+    """Work arrays of `_advance_implicit` for a line of n segments (allocated once per call
+    of `_advance_ticks`)."""
+
+    tangents: np.ndarray  # (n, 3)
+    stretch: np.ndarray  # (n,)
+    free_rates: np.ndarray  # (n,)
+    work: np.ndarray  # (n, 5)
+    active: np.ndarray  # (n,) bool
+    vectors: np.ndarray  # (13,)
+    rotations: np.ndarray  # (2, 3, 3)
+
+
 @njit(cache=True)
 def _advance_ticks(
+    kp,
     xv,
-    pveh,
-    held,
     px,
     pv,
-    node_mass,
     xl,
-    pload,
-    commands,
-    winds,
     fc_state,
-    pfc,
-    control_period,
-    gravity,
-    l0,
-    k,
-    c,
-    drag_factor,
-    half_segment_weight,
-    substeps,
-    dt,
     forces,
     tensions,
     R,
+    commands,
+    winds,
     acceleration,
     tick_hook_velocity,
     tick_attitude,
-    implicit=True,
-    theta=0.5,
 ):
     """Fly len(commands) flight-control periods: at each, the flight controller turns the
     command (9,) into rotor commands that `_advance` (explicit line) or `_advance_implicit`
-    holds over `substeps` physics steps of `dt`.
+    holds over kp.substeps physics steps of kp.dt.
 
-    winds : (ticks, 3) the wind of each period. Writes `acceleration` (3,), the vehicle's mean
-    acceleration over the last period. implicit (bool), theta [-]: `World._implicit` and
-    `World._theta`, i.e. WorldParams.line_integrator == "implicit" and implicit_theta (the
-    defaults are WorldParams' defaults; `substeps` and `dt` must be the same World's).
-    Returns (status, tick): status 0, or 1 + the part.
+    kp : KernelParams. The state, advanced in place: xv (17,) vehicle, px, pv (n+1, 3) line
+    points and velocities, xl (14,) bucket, fc_state (FC_STATE_SIZE,), tensions (n,) [N];
+    scratch forces (n+1, 3), R (3, 3). commands : (ticks, 9); winds : (ticks, 3) the wind of
+    each period. Writes acceleration (3,), the vehicle's mean acceleration over the last
+    period, and per period tick_hook_velocity (ticks, 3) [m/s] and tick_attitude (ticks, 4),
+    the vehicle's quaternion. Returns (status, tick): status 0, or 1 + the part.
     """
     thrust = 0.0
     moments = np.zeros(3)
     v_before = np.empty(3)
     n = px.shape[0] - 1
-    # scratch of the implicit line (allocated once per call)
-    tangents = np.empty((n, 3))
-    stretch = np.empty(n)
-    free_rates = np.empty(n)
-    work = np.empty((n, 5))
-    active = np.empty(n, dtype=np.bool_)
-    scratch = np.empty(13)
-    rotations = np.empty((2, 3, 3))
+    scratch = _ImplicitScratch(
+        np.empty((n, 3)),
+        np.empty(n),
+        np.empty(n),
+        np.empty((n, 5)),
+        np.empty(n, dtype=np.bool_),
+        np.empty(13),
+        np.empty((2, 3, 3)),
+    )
     for tick in range(commands.shape[0]):
-        if not held:
-            thrust, moments = fc_compute(xv, commands[tick], fc_state, pfc, pveh, control_period)
+        if not kp.held:
+            thrust, moments = fc_compute(
+                xv, commands[tick], fc_state, kp.controller, kp.vehicle, kp.control_period
+            )
         for i in range(3):
             v_before[i] = xv[3 + i]
-        if implicit:
+        if kp.implicit:
             status = _advance_implicit(
-                xv,
-                pveh,
-                held,
-                px,
-                pv,
-                node_mass,
-                xl,
-                pload,
-                thrust,
-                moments,
-                winds[tick],
-                gravity,
-                l0,
-                k,
-                c,
-                drag_factor,
-                half_segment_weight,
-                substeps,
-                dt,
-                forces,
-                tensions,
-                R,
-                theta,
-                tangents,
-                stretch,
-                free_rates,
-                work,
-                active,
-                scratch,
-                rotations,
+                kp, xv, px, pv, xl, thrust, moments, winds[tick], forces, tensions, R, scratch
             )
         else:
-            status = _advance(
-                xv,
-                pveh,
-                held,
-                px,
-                pv,
-                node_mass,
-                xl,
-                pload,
-                thrust,
-                moments,
-                winds[tick],
-                gravity,
-                l0,
-                k,
-                c,
-                drag_factor,
-                half_segment_weight,
-                substeps,
-                dt,
-                forces,
-                tensions,
-                R,
-            )
+            status = _advance(kp, xv, px, pv, xl, thrust, moments, winds[tick], forces, tensions, R)
         if status:
             return status, tick
         for i in range(3):
-            acceleration[i] = (xv[3 + i] - v_before[i]) / control_period
-        hv = hook_velocity(xv, pveh)
+            acceleration[i] = (xv[3 + i] - v_before[i]) / kp.control_period
+        hv = hook_velocity(xv, kp.vehicle)
         for i in range(3):
             tick_hook_velocity[tick, i] = hv[i]
         for i in range(4):
@@ -349,31 +320,12 @@ def _advance_ticks(
 
 
 @njit(cache=True)
-def _advance(
-    xv,
-    pveh,
-    held,
-    px,
-    pv,
-    node_mass,
-    xl,
-    pload,
-    thrust,
-    moments,
-    wind,
-    gravity,
-    l0,
-    k,
-    c,
-    drag_factor,
-    half_segment_weight,
-    substeps,
-    dt,
-    forces,
-    tensions,
-    R,
-):
-    """Advance everything over `substeps` steps of `dt`; returns 0 or 1 + the failing part."""
+def _advance(kp, xv, px, pv, xl, thrust, moments, wind, forces, tensions, R):
+    """Advance everything over kp.substeps steps of kp.dt (the explicit line) under the rotor
+    commands thrust [N], moments (3,) [N m] and the wind (3,) [m/s]; returns 0 or 1 + the
+    failing part. Arguments as `_advance_ticks`'."""
+    pveh, pload, gravity, dt, substeps = kp.vehicle, kp.load, kp.gravity, kp.dt, kp.substeps
+    node_mass = kp.node_mass
     n = px.shape[0] - 1
     hook_force = np.empty(3)
     attach_force = np.empty(3)
@@ -392,12 +344,15 @@ def _advance(
             pv[0, i] = hv[i]
             px[n, i] = attach_pos[i]
             pv[n, i] = attach_vel[i]
-        chain_forces(px, pv, wind, l0, k, c, drag_factor, forces, tensions)
+        chain_forces(
+            px, pv, wind, kp.segment_length, kp.stiffness, kp.damping, kp.drag_factor, forces,
+            tensions,
+        )  # fmt: skip
         for i in range(3):
             hook_force[i] = forces[0, i]
             attach_force[i] = forces[n, i]
-        hook_force[2] += half_segment_weight
-        if not held:
+        hook_force[2] += kp.half_segment_weight
+        if not kp.held:
             vehicle_step(xv, thrust, moments, hook_force, wind, pveh, dt)
         load_step(xl, attach_force, wind, gravity, pload, dt, R)
         for j in range(1, n):
@@ -467,53 +422,22 @@ def _vehicle_hook_impulse(xv, q0, R0, force, pveh, dt):
 
 
 @njit(cache=True)
-def _advance_implicit(
-    xv,
-    pveh,
-    held,
-    px,
-    pv,
-    node_mass,
-    xl,
-    pload,
-    thrust,
-    moments,
-    wind,
-    gravity,
-    l0,
-    k,
-    c,
-    drag_factor,
-    half_segment_weight,
-    substeps,
-    dt,
-    forces,
-    tensions,
-    R,
-    theta,
-    tangents,
-    stretch,
-    free_rates,
-    work,
-    active,
-    scratch,
-    rotations,
-):
-    """`_advance` with the line's axial spring-damper implicit (module docstring).
-
-    theta : the implicit share of the stiffness, in [1/2, 1]. Scratch: tangents (n, 3),
-    stretch (n,), free_rates (n,), work (n, 5), active (n,) bool, scratch (13,),
-    rotations (2, 3, 3).
-    """
+def _advance_implicit(kp, xv, px, pv, xl, thrust, moments, wind, forces, tensions, R, scratch):
+    """`_advance` with the line's axial spring-damper implicit (module docstring); scratch:
+    an `_ImplicitScratch` of the line."""
+    pveh, pload, gravity, dt, substeps = kp.vehicle, kp.load, kp.gravity, kp.dt, kp.substeps
+    held, theta = kp.held, kp.theta
+    tangents, stretch, free_rates = scratch.tangents, scratch.stretch, scratch.free_rates
+    work, active = scratch.work, scratch.active
     n = px.shape[0] - 1
-    hook_force = scratch[0:3]
-    attach_force = scratch[3:6]
-    point = scratch[6:9]
-    q_vehicle = scratch[9:13]
-    Rv = rotations[0]
-    R_end = rotations[1]
+    hook_force = scratch.vectors[0:3]
+    attach_force = scratch.vectors[3:6]
+    point = scratch.vectors[6:9]
+    q_vehicle = scratch.vectors[9:13]
+    Rv = scratch.rotations[0]
+    R_end = scratch.rotations[1]
     max_passes = 3 * n + 10
-    w_node = 1.0 / node_mass
+    w_node = 1.0 / kp.node_mass
     half = 0.5 * dt
     for step in range(substeps + 1):
         # checked at the start of every step, so the part that went non-finite first is named
@@ -532,7 +456,9 @@ def _advance_implicit(
         load_drift(xl, half)
         attachment_point(xl, pload, R, px[n], point)  # R: the bucket's rotation, midpoint
         # the geometry at the midpoint (drag from the velocities at the start)
-        line_geometry_and_drag(px, pv, wind, l0, drag_factor, forces, tangents, stretch)
+        line_geometry_and_drag(
+            px, pv, wind, kp.segment_length, kp.drag_factor, forces, tangents, stretch
+        )
         for s in range(n):
             rate = (
                 tangents[s, 0] * (pv[s + 1, 0] - pv[s, 0])
@@ -547,7 +473,7 @@ def _advance_implicit(
         for i in range(3):
             hook_force[i] = forces[0, i]
             attach_force[i] = forces[n, i]
-        hook_force[2] += half_segment_weight
+        hook_force[2] += kp.half_segment_weight
         if not held:
             for i in range(4):
                 q_vehicle[i] = xv[6 + i]
@@ -567,8 +493,9 @@ def _advance_implicit(
                 + tangents[s, 2] * (pv[s + 1, 2] - pv[s, 2])
             )
         tension_system(
-            tangents, stretch, free_rates, w_hook, w_lid, w_node, k, c, theta * half, dt, work
-        )
+            tangents, stretch, free_rates, w_hook, w_lid, w_node, kp.stiffness, kp.damping,
+            theta * half, dt, work,
+        )  # fmt: skip
         solve_tensions(work, tensions, active, max_passes)
         # the tensions' impulses (the bodies' steps are affine in the line's force), then the
         # second half drift at the new velocities
@@ -702,6 +629,24 @@ class World:
         self._R = np.empty((3, 3))
         self._forces = np.empty((cable.segments + 1, 3))
         self._tensions = np.zeros(cable.segments)
+        self.kernel_params = KernelParams(
+            vehicle=self._pveh,
+            controller=self._pfc,
+            load=self._pload,
+            held=p.vehicle_mode == "held",
+            node_mass=float(cable.node_mass),
+            segment_length=float(cable.segment_length),
+            stiffness=float(self._k),
+            damping=float(self._c),
+            drag_factor=float(self._drag),
+            half_segment_weight=float(0.5 * cable.node_mass * p.gravity),
+            gravity=float(p.gravity),
+            control_period=float(self.control_period),
+            substeps=int(self.substeps),
+            dt=float(self.physics_dt),
+            implicit=self._implicit,
+            theta=self._theta,
+        )
         self.reset(np.array([0.0, 0.0, -20.0]), seed=seed)
 
     # -- set-up -----------------------------------------------------------------------------
@@ -836,37 +781,21 @@ class World:
         """The arguments of `_advance_ticks` for this world, in order, around the per-call
         arrays: commands (ticks, 9), winds (ticks, 3) and the outputs hook_velocities
         (ticks, 3), attitudes (ticks, 4)."""
-        p = self.params
         return (
+            self.kernel_params,
             self._xv,
-            self._pveh,
-            p.vehicle_mode == "held",
             self._px,
             self._pv,
-            p.cable.node_mass,
             self._xl,
-            self._pload,
-            commands,
-            winds,
             self._fc_state,
-            self._pfc,
-            self.control_period,
-            p.gravity,
-            p.cable.segment_length,
-            self._k,
-            self._c,
-            self._drag,
-            0.5 * p.cable.node_mass * p.gravity,
-            self.substeps,
-            self.physics_dt,
             self._forces,
             self._tensions,
             self._R,
+            commands,
+            winds,
             self._last_acceleration,
             hook_velocities,
             attitudes,
-            self._implicit,
-            self._theta,
         )
 
     # -- the truth --------------------------------------------------------------------------

@@ -76,3 +76,20 @@ def test_two_policies_with_one_directory_name_are_refused_before_anything_runs(t
         compare(tmp_path / "out", {"distilled": [tmp_path / "a" / "p", tmp_path / "b" / "p"]},
                 progress=False)  # fmt: skip
     assert not (tmp_path / "out" / "baselines").exists()
+
+
+def test_learning_curves_are_drawn_from_dagger_records_and_ppo_evaluations(tmp_path):
+    from pathlib import Path
+
+    import agents
+    from agents.compare import plot_learning_curves
+
+    shipped = Path(agents.__file__).parent / "policies" / "distilled"
+    run = tmp_path / "ppo"
+    run.mkdir()
+    costs = {"hover": 3000.0, "waypoint": 2500.0, "circle": 3300.0}
+    evaluations = [{"timesteps": t, "cost": costs} for t in (0, 1000, 2000)]
+    (run / "evaluations.json").write_text(json.dumps(evaluations))
+    summary = {"results": {"nominal": {"hover": {"vi-ddp": {"cost": [2911.0, 62.0]}}}}}
+    path = plot_learning_curves([shipped], [run], summary, tmp_path / "curves.png")
+    assert path.is_file() and path.stat().st_size > 10_000

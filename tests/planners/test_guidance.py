@@ -160,8 +160,8 @@ def test_registered_names_and_bad_arguments():
     assert isinstance(make_controller("reference"), ReferenceFollower)
     with pytest.raises(
         ValueError,
-        match="unknown name 'lqr'; registered: damping, distilled, euler-ddp, ppo, reference, "
-        "vi-ddp",
+        match="unknown name 'lqr'; registered: acados-nmpc, damping, distilled, euler-ddp, ppo, "
+        "reference, vi-ddp",
     ):
         make_controller("lqr")
     with pytest.raises(ValueError, match="discretization: must be one of"):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from planners.euler import EulerDiscretization
-from planners.figures.fig1_mass_spring import main as fig1_main
-from planners.figures.fig1_mass_spring import simulate
+from planners.fig1_mass_spring import main as fig1_main
+from planners.fig1_mass_spring import simulate
 from planners.systems import MassSpring
 from planners.variational import MidpointVI
 

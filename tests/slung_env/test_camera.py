@@ -15,14 +15,11 @@ from slung_env.sensing.camera import (
     DOWNWARD_MOUNT,
     FRAME_LATENCY,
     FRAME_PERIOD,
-    BrightLine,
-    BrightPatch,
     CameraModel,
     CameraParams,
-    Glint,
-    Renderer,
-    RenderParams,
 )
+from slung_env.sensing.distractors import BrightLine, BrightPatch, Glint
+from slung_env.sensing.renderer import Renderer, RenderParams
 
 CAMERA = CameraModel()
 LEVEL = np.eye(3)  # body -> NED for a level vehicle heading north

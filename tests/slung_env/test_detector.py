@@ -10,25 +10,20 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from slung_env.sensing.bench import detector_benchmark
-from slung_env.sensing.camera import (
-    BrightLine,
-    BrightPatch,
-    CameraModel,
-    CameraParams,
-    Glint,
-    Renderer,
-)
+from slung_env.sensing.camera import CameraModel, CameraParams
 from slung_env.sensing.detector import (
     Detection,
     DetectorParams,
     DiskDetector,
-    brute_force_log_score,
     candidate_log_scores,
     diamond_offsets,
     gray_floor,
     log_cdf_table,
 )
+from slung_env.sensing.detector_bench import detector_benchmark
+from slung_env.sensing.distractors import BrightLine, BrightPatch, Glint
+from slung_env.sensing.renderer import Renderer
+from tests.slung_env.detector_reference import brute_force_log_score
 
 LEVEL = np.eye(3)
 ABOVE = np.array([3.0, -2.0, -30.0])  # [m] camera 30 m above the ground

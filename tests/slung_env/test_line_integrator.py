@@ -15,7 +15,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
-from slung_env.sim.bench import REFERENCE_SEGMENTS, fly_kick, kicked_world
 from slung_env.sim.cable import (
     CableParams,
     _solve_active,
@@ -34,6 +33,7 @@ from slung_env.sim.load import (
 from slung_env.sim.rigid_body import quat_to_matrix
 from slung_env.sim.vehicle import VehicleParams, hook_position, hook_velocity, vehicle_step
 from slung_env.sim.world import (
+    KernelParams,
     World,
     WorldParams,
     _advance_ticks,
@@ -41,6 +41,7 @@ from slung_env.sim.world import (
     _hook_kinematics,
     _vehicle_hook_impulse,
 )
+from slung_env.sim.world_bench import REFERENCE_SEGMENTS, fly_kick, kicked_world
 
 # ----------------------------------------------------------------------------- helpers
 
@@ -423,9 +424,15 @@ def test_transverse_time_step():
 
 
 @njit(cache=False)
-def _call_like_the_batch(args):
-    # the 27 positional parameters of before the implicit line (no integrator flag)
+def _call_like_the_batch(kp, args):
+    # the batch builds the KernelParams in compiled code and passes the state arrays
+    params = KernelParams(
+        kp.vehicle, kp.controller, kp.load, kp.held, kp.node_mass, kp.segment_length,
+        kp.stiffness, kp.damping, kp.drag_factor, kp.half_segment_weight, kp.gravity,
+        kp.control_period, kp.substeps, kp.dt, kp.implicit, kp.theta,
+    )  # fmt: skip
     return _advance_ticks(
+        params,
         args[0],
         args[1],
         args[2],
@@ -439,26 +446,12 @@ def _call_like_the_batch(args):
         args[10],
         args[11],
         args[12],
-        args[13],
-        args[14],
-        args[15],
-        args[16],
-        args[17],
-        args[18],
-        args[19],
-        args[20],
-        args[21],
-        args[22],
-        args[23],
-        args[24],
-        args[25],
-        args[26],
     )
 
 
-def test_advance_ticks_keeps_its_positional_parameters_and_appends_two():
-    # a caller of the old 27 parameters (e.g. from compiled code) gets the defaults, which are
-    # WorldParams' (the implicit line, theta 1/2): the same trajectory as World.step
+def test_advance_ticks_from_compiled_code_follows_world_step():
+    # a compiled caller (the batch) with a World's KernelParams, which carry WorldParams'
+    # integrator (the implicit line, theta 1/2): the same trajectory as World.step
     worlds = [World(), World()]
     command = np.concatenate([worlds[0].truth().vehicle_position + 1.0, np.zeros(6)])
     worlds[0].step(command, 0.1)
@@ -466,8 +459,10 @@ def test_advance_ticks_keeps_its_positional_parameters_and_appends_two():
     arguments = worlds[1]._kernel_arguments(
         commands, np.zeros((10, 3)), np.empty((10, 3)), np.empty((10, 4))
     )
-    assert len(arguments) == 29 and arguments[27:] == (True, 0.5)
-    status, _ = _call_like_the_batch(arguments[:27])
+    kp = arguments[0]
+    assert len(arguments) == 14 and kp is worlds[1].kernel_params
+    assert (kp.implicit, kp.theta) == (True, 0.5)
+    status, _ = _call_like_the_batch(kp, arguments[1:])
     assert status == 0
     np.testing.assert_array_equal(worlds[1]._xv, worlds[0]._xv)
     np.testing.assert_array_equal(worlds[1]._xl, worlds[0]._xl)

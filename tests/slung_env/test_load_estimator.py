@@ -90,9 +90,10 @@ def test_exact_equations_match_a_cartesian_pendulum_with_an_accelerating_pivot()
     assert np.max(np.abs(np.linalg.norm(cart.y[:3], axis=0) - L)) < 1e-8  # the rod holds
     reference = _angles_from_cartesian(cart.y[:3])
     exact = _solve_angles(x0, _hook_acceleration, "exact", t)
-    # README: 7e-12 rad; measured 7.13e-12. What is left is the two DOP853 integrations' own
-    # global error at rtol = atol = 1e-12 over 20 s, not a model error; it moves with their
-    # step sequences (scipy version, libm round-off), so the figure is asserted to +-50 %.
+    # docs/sensing.md: 7e-12 rad; measured 7.13e-12. What is left is the two DOP853
+    # integrations' own global error at rtol = atol = 1e-12 over 20 s, not a model error; it
+    # moves with their step sequences (scipy version, libm round-off), so the figure is
+    # asserted to +-50 %.
     error = np.max(np.abs(exact[:2] - reference))
     assert error == pytest.approx(7e-12, rel=0.5), error
     paper = _solve_angles(x0, _hook_acceleration, "paper", t)
@@ -246,7 +247,7 @@ def test_converges_from_a_20_degree_initial_error():
     x_true0 = [np.radians(20.0) / np.sqrt(2), -np.radians(20.0) / np.sqrt(2), 0.0, 0.0]
     t, e, P, _ = _run(5, 6.0, x_true0)
     assert np.degrees(np.linalg.norm(x_true0[:2])) == pytest.approx(20.0)
-    # README: "converges from a 20 deg error in about 0.5 s". Measured: 0.39 s (the third
+    # docs/sensing.md: "converges from a 20 deg error in about 0.5 s". Measured: 0.39 s (the third
     # update), the angles alone 0.26 s (the second). A convergence time is a whole number
     # of frames (an update every 0.13 s), so it is asserted to the frame (+-half a frame);
     # over noise seeds 0-9 it is 3 frames, 4 for one seed (the noise of the updates).
@@ -308,7 +309,7 @@ def _inconsistent_windows(t, nees, nis, alpha=0.05):
 
 
 def test_nees_and_nis_are_consistent_over_monte_carlo_runs():
-    """README: NEES and NIS over 50 Monte Carlo runs inside their 95 % chi-square bounds,
+    """docs/sensing.md: NEES and NIS over 50 Monte Carlo runs inside their 95 % chi-square bounds,
     checked in every 1 s window (20 windows x 2 statistics, and the NIS of the whole run;
     Bonferroni). Measured: NEES 3.7-4.5 per window (bounds 2.83-5.42), 5.18 in the first
     (the 20 deg transient); NIS 1.83-2.17 (bounds ~1.69-2.34 for 8 updates), 2.32 in the

@@ -51,7 +51,7 @@ def fly_with_history(params: SensingParams, steps: int = 60, seed: int = 3):
 
 
 def test_latency_is_handled_exactly_by_rollback_and_replay():
-    # README: once every frame has arrived, the history equals a zero-latency filter's to
+    # docs/sensing.md: once every frame has arrived, the history equals a zero-latency filter's to
     # 1e-12: compared at every flight-control tick of the 6 s, state and covariance. The
     # two differ in the order of their float operations only (an update between, or after,
     # the compiled predicts of a step), so round-off is all that is allowed; measured 2e-16

@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slung_env.env import DomainRandomization, SlungLoadEnv
+from slung_env.sim.world import WorldParams
 from slung_env.vector_env import SlungLoadVectorEnv
 
 # Round-off: the batch runs the same compiled physics and sensing kernels as the single env,
@@ -90,6 +91,11 @@ CASES = {
         randomization=DomainRandomization(
             load_mass=(2.0, 6.0), cable_length=(10.0, 18.0), wind_speed=(0.0, 6.0)
         ),
+    ),
+    # the reference line integrator: the batch once ran the implicit one whatever the world said
+    "true state, explicit line": dict(
+        maneuver="waypoint", observation_mode="true", duration=1.5,
+        world=WorldParams(line_integrator="explicit"),
     ),
     "synthetic, error-free navigation, kicks": dict(
         maneuver="hover", observation_mode="synthetic", navigation_errors=False,

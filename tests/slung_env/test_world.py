@@ -211,7 +211,7 @@ def test_unoptimized_hover_swing_decays_slowly_after_a_10_fps_kick(reference_fli
     # Sec. 7.1: "the velocity of the load slowly decays and the load retains a 12 foot
     # oscillation at about 30 seconds after the induced velocity disturbance". Ours, 25-35 s
     # after the 10 ft/s kick at 50 s: 12.6 ft amplitude (25 ft peak to peak) from a 13.4 ft
-    # peak; the 0.2 m hook offset below the centre of mass sets how slowly (README table).
+    # peak; the 0.2 m hook offset below the centre of mass sets how slowly (docs/world.md table).
     trace = reference_flights["hover"]
     x_error = trace.load_error[:, 0] / FT
     peak = np.max(np.abs(x_error[trace.window(50.0, 60.0)]))

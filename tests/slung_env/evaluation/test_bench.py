@@ -9,10 +9,10 @@ from importlib.metadata import EntryPoint
 
 import pytest
 
-from planners import bench as planners_bench  # the tests may; slung_env's bench.py may not
 from planners import crocoddyl_problem
-from slung_env.evaluation import bench
-from slung_env.evaluation.bench import BenchmarkTable, available_benchmarks, run_benchmarks
+from planners import guidance_bench as planners_bench  # the tests may; slung_env's bench.py may not
+from slung_env.evaluation import benchmarks as bench
+from slung_env.evaluation.benchmarks import BenchmarkTable, available_benchmarks, run_benchmarks
 
 # The ratio column of each registered benchmark, and the baseline row that reads 1.00 in it.
 RATIO = {
@@ -122,7 +122,7 @@ def test_markdown_right_aligns_numeric_columns_and_ends_with_the_notes():
 
 def test_the_contract_imports_neither_planners_nor_agents():
     code = (
-        "import sys, slung_env.evaluation.bench; "
+        "import sys, slung_env.evaluation.benchmarks; "
         "print(sorted({m.split('.')[0] for m in sys.modules} & {'planners', 'agents'}))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

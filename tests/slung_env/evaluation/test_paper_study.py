@@ -5,16 +5,20 @@ import json
 import numpy as np
 import pytest
 
+from planners.acados_ocp import acados_available
 from slung_env.evaluation.cli import main
+
+# acados-nmpc joins the comparison (9 episodes) and the dt study (4) with the acados extra
+EPISODES = 64 + (13 if acados_available() else 0)
 
 
 @pytest.mark.slow
 def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     assert main(["--no-progress"]) == 0  # `slung-eval`: the paper study into results/
-    assert "64 episodes, 0 were done, ran 64, 0 failed" in capsys.readouterr().out
+    assert f"{EPISODES} episodes, 0 were done, ran {EPISODES}, 0 failed" in capsys.readouterr().out
     rows = [json.loads(line) for line in open("results/episodes.jsonl")]
-    assert len(rows) == 64 and all(r["completed"] for r in rows)
+    assert len(rows) == EPISODES and all(r["completed"] for r in rows)
 
     def metric(name, **where):
         values = [r[name] for r in rows if all(r[k] == v for k, v in where.items())]
@@ -49,8 +53,20 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
     assert dt["vi-ddp"][-1] < 1.2 * dt["vi-ddp"][0]
     assert dt["euler-ddp"][-1] > 1.5 * dt["euler-ddp"][0]
     assert all(v < e for v, e in zip(dt["vi-ddp"], dt["euler-ddp"], strict=True))
+    if acados_available():
+        # docs/guidance.md: acados' RTI flies VI-DDP's plans (measured within 0.1% on every
+        # maneuver; 1% is the seeds' noise on a difference of solvers) and RK4 keeps its
+        # accuracy as dt grows, as the VI does
+        for maneuver in ("hover", "waypoint", "circle"):
+            vi = metric("cost", controller="vi-ddp", maneuver=maneuver, **camera)
+            nmpc = metric("cost", controller="acados-nmpc", maneuver=maneuver, **camera)
+            assert nmpc == pytest.approx(vi, rel=0.01), maneuver
+        rk4 = [metric("rmse_xy_ft", controller="acados-nmpc", planner_dt=d)
+               for d in (0.05, 0.1, 0.2, 0.3)]  # fmt: skip
+        assert rk4[-1] < 1.2 * rk4[0] and all(r < e for r, e in zip(rk4, dt["euler-ddp"],
+                                                                      strict=True))  # fmt: skip
     report = open("results/report/report.md").read()
     assert "VI vs Euler: the dt study" in report and "learning_curve_ppo.png" in report
     # run again: the study is done, nothing reruns
     assert main(["--no-progress", "--no-report"]) == 0
-    assert "resumed; 64 episodes, 64 were done, ran 0" in capsys.readouterr().out
+    assert f"resumed; {EPISODES} episodes, {EPISODES} were done, ran 0" in capsys.readouterr().out

@@ -364,8 +364,13 @@ def test_the_randomization_condition_draws_the_load_and_line_per_episode(tmp_pat
 
 def test_the_evaluation_package_imports_neither_planners_nor_agents():
     """docs/design.md#layers: controllers and benchmarks come through entry points only."""
-    names = ("cli", "runner", "report", "study", "metrics", "store", "trace", "figures", "bench")
-    modules = ", ".join(f"slung_env.evaluation.{m}" for m in names)
+    import pkgutil
+
+    import slung_env.evaluation as evaluation
+
+    names = [m.name for m in pkgutil.walk_packages(evaluation.__path__, "slung_env.evaluation.")]
+    assert {"slung_env.evaluation.cli", "slung_env.evaluation.figures.episodes"} <= set(names)
+    modules = ", ".join(names)
     code = (
         f"import sys, {modules}\n"
         "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('planners', 'agents'))\n"

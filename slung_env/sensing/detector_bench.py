@@ -46,17 +46,12 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from slung_env.evaluation.bench import BenchmarkTable
+from slung_env.evaluation.benchmarks import BenchmarkTable
 from slung_env.frames import quaternion_to_matrix
-from slung_env.sensing.camera import (
-    BrightLine,
-    BrightPatch,
-    CameraModel,
-    CameraParams,
-    Glint,
-    Renderer,
-)
+from slung_env.sensing.camera import CameraModel, CameraParams
 from slung_env.sensing.detector import DiskDetector
+from slung_env.sensing.distractors import BrightLine, BrightPatch, Glint
+from slung_env.sensing.renderer import Renderer
 
 ALTITUDE = 30.0  # [m] camera height above the ground; E: a typical slung-load hover
 LINE_LENGTH = 14.02  # [m] hook to lid; Sec. 4 (46 ft)

@@ -3,7 +3,8 @@
 Mass-spring of Sec. 2.3 (m = 1 kg, k = 5 N/m) from q(0) = 0, qdot(0) = 1 m/s, at
 dt = 0.005 s and dt = 0.05 s, against the analytic solution sin(sqrt(5) t) / sqrt(5).
 Solid: VI; dotted: Euler; dashed: analytic (the paper's line styles). Prints the maximum
-error of each method and writes the figure as a PNG.
+error of each method and writes the figure as a PNG (drawn by
+`slung_env.evaluation.figures.mass_spring`).
 
     slung-fig1 --out results
 """
@@ -19,7 +20,7 @@ import numpy as np
 from planners.euler import EulerDiscretization
 from planners.systems import MassSpring
 from planners.variational import MidpointVI
-from slung_env.plotting import pyplot, save_figure
+from slung_env.evaluation.figures import plot_mass_spring
 
 PAPER_TIME_STEPS = (0.005, 0.05)  # [s], Fig. 1 (a) and (b)
 
@@ -58,27 +59,6 @@ def simulate(dt: float, t_end: float, system: MassSpring | None = None) -> Fig1R
     return Fig1Run(dt, t, xs_vi[:, 0], xs_eu[:, 0], q_exact)
 
 
-def plot(runs: list[Fig1Run], path: Path) -> None:
-    """Write the figure: one panel per time step."""
-    plt = pyplot()
-    fig, axes = plt.subplots(1, len(runs), figsize=(6 * len(runs), 4), sharey=True)
-    for ax, run, label in zip(np.atleast_1d(axes), runs, "abcdefgh", strict=False):
-        ax.plot(run.t, run.q_vi, "-", color="C0", lw=1.6, label="variational integrator")
-        ax.plot(run.t, run.q_euler, ":", color="C3", lw=1.8, label="Euler")
-        ax.plot(run.t, run.q_exact, "--", color="k", lw=1.0, label="analytic")
-        ax.set_title(
-            f"({label}) dt = {run.dt:g} s   max error: VI {run.max_error_vi:.2e} m, "
-            f"Euler {run.max_error_euler:.2e} m",
-            fontsize=9,
-        )
-        ax.set_xlabel("t [s]")
-        ax.grid(alpha=0.3)
-    np.atleast_1d(axes)[0].set_ylabel("q [m]")
-    np.atleast_1d(axes)[0].legend(loc="upper left", fontsize=8)
-    fig.suptitle("Fig. 1: mass-spring (m = 1 kg, k = 5 N/m), q(0) = 0, qdot(0) = 1 m/s")
-    save_figure(fig, path, dpi=120)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="slung-fig1", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("results"), help="output directory")
@@ -98,7 +78,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--dt: each step must lie in (0, t_end], got {dt}")
     runs = [simulate(dt, args.t_end) for dt in args.dt]
     path = args.out / "fig1_mass_spring.png"
-    plot(runs, path)
+    plot_mass_spring(runs, path)
     print(f"{'dt [s]':>8}  {'max |q - q_exact| VI [m]':>26}  {'Euler [m]':>12}")
     for run in runs:
         print(f"{run.dt:8g}  {run.max_error_vi:26.3e}  {run.max_error_euler:12.3e}")

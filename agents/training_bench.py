@@ -23,7 +23,7 @@ import numpy as np
 from tqdm import tqdm
 
 from agents.train import TrainConfig, train
-from slung_env.evaluation.bench import BenchmarkTable
+from slung_env.evaluation.benchmarks import BenchmarkTable
 
 FIXED_ROLLOUT = 2048  # env steps per PPO update in the "fixed" group
 LEARNING = {

@@ -1,89 +1,37 @@
-"""The paper's maneuvers (Sec. 7), their load reference trajectories, and the controller's Task.
+"""The load reference trajectories of the maneuvers (Sec. 7 and Sec. 9's smooth way-point).
 
-A `Reference` gives the LOAD reference (position, velocity, acceleration) at any times; the
-vehicle reference is the same raised by the cable length (Sec. 7: "identical except for an
-offset in the altitude", so it is not dynamically feasible). A `Maneuver` is a reference, a
-duration and the velocity kicks the simulator applies to the load (Sec. 7.2). A `Task` is what a
-controller may know before it starts: the reference and the nominal parameters, never the kicks.
-
-All times are floats or arrays of any shape; every sample has shape ``t.shape + (3,)``, NED
-(x north, y east, z down), SI units. Piecewise definitions are right-continuous: at a switching
+A `Reference` gives the LOAD reference (position, velocity, acceleration) at any times. All
+times are floats or arrays of any shape; every sample has shape ``t.shape + (3,)``, NED (x
+north, y east, z down), SI units. Piecewise definitions are right-continuous: at a switching
 time the value of the segment that starts there is returned.
-
-Examples
---------
->>> m = make_maneuver("waypoint")
->>> task = Task.from_maneuver(m)
->>> task.vehicle_reference(np.linspace(0.0, m.duration, 451)).position.shape
-(451, 3)
 """
 
 from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterable
-from dataclasses import dataclass, field, fields, replace
-from types import MappingProxyType
-from typing import Any, Literal, NamedTuple, get_args
+from dataclasses import dataclass, field
+from typing import Literal, NamedTuple, get_args
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from slung_env._validation import vector3
-from slung_env.units import FT, LB
+from slung_env._validation import integer, nonnegative, positive, vector3
+from slung_env.maneuvers.equality import ValueEquality
 
 __all__ = [
-    "FT",
-    "LB",
-    "LOAD_ALTITUDE",
-    "MANEUVER_DEFAULTS",
-    "MANEUVER_NAMES",
-    "CircleParams",
+    "DIRECTIONS",
     "CircleReference",
-    "HoverParams",
+    "Direction",
     "HoverReference",
-    "Kick",
-    "Maneuver",
     "Reference",
     "ReferenceSample",
-    "SmoothWaypointParams",
     "SmoothWaypointReference",
-    "Task",
-    "WaypointParams",
     "WaypointReference",
-    "make_maneuver",
 ]
-
-LOAD_ALTITUDE = 20.0  # [m] E: the paper gives none; with the 14 m line the vehicle is at 34 m
 
 Direction = Literal["clockwise", "counterclockwise"]
 DIRECTIONS: tuple[str, ...] = get_args(Direction)
-
-
-# ----------------------------------------------------------------------------- validation
-
-
-def _positive(name: str, value: Any) -> float:
-    """Return `value` as a float if it is finite and > 0, else raise ValueError naming it."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        v = math.nan
-    if isinstance(value, bool) or not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
-    return v
-
-
-def _nonnegative(name: str, value: Any) -> float:
-    """Return `value` as a float if it is finite and >= 0, else raise ValueError naming it."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        v = math.nan
-    if isinstance(value, bool) or not (math.isfinite(v) and v >= 0.0):
-        raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
-    return v
 
 
 def _times(t: ArrayLike) -> np.ndarray:
@@ -95,39 +43,6 @@ def _times(t: ArrayLike) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ValueError("t: must be finite real numbers [s], got a non-finite entry")
     return arr
-
-
-def _values_equal(a: Any, b: Any) -> bool:
-    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return bool(np.array_equal(a, b))
-    return bool(a == b)
-
-
-def _hashable(v: Any) -> Any:
-    if isinstance(v, np.ndarray):
-        return (v.shape, tuple(v.ravel().tolist()))
-    return v
-
-
-class _ValueEquality:
-    """Field-wise ==/hash for frozen dataclasses that hold read-only (3,) arrays."""
-
-    __slots__ = ()
-
-    def _compare_key(self) -> tuple[Any, ...]:
-        return tuple(getattr(self, f.name) for f in fields(self) if f.compare)  # type: ignore[arg-type]
-
-    def __eq__(self, other: object) -> bool:
-        if other.__class__ is not self.__class__:
-            return NotImplemented
-        mine, theirs = self._compare_key(), other._compare_key()  # type: ignore[attr-defined]
-        return all(_values_equal(a, b) for a, b in zip(mine, theirs, strict=True))
-
-    def __hash__(self) -> int:
-        return hash((type(self).__qualname__, *(_hashable(v) for v in self._compare_key())))
-
-
-# ----------------------------------------------------------------------------- references
 
 
 class ReferenceSample(NamedTuple):
@@ -198,7 +113,7 @@ def _along_line(
 
 
 @dataclass(frozen=True, eq=False)
-class HoverReference(_ValueEquality, Reference):
+class HoverReference(ValueEquality, Reference):
     """Hold the load at a fixed position (Maneuver 1, Sec. 7).
 
     Parameters
@@ -230,7 +145,7 @@ class HoverReference(_ValueEquality, Reference):
 
 
 @dataclass(frozen=True, eq=False)
-class WaypointReference(_ValueEquality, Reference):
+class WaypointReference(ValueEquality, Reference):
     """Straight line start -> end with a trapezoidal speed profile (Maneuver 2, Sec. 7).
 
     Holds at `start` until `t_start`, accelerates at `a_max` to `v_max`, cruises, decelerates at
@@ -265,9 +180,9 @@ class WaypointReference(_ValueEquality, Reference):
         start, end = vector3("start", self.start), vector3("end", self.end)
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "end", end)
-        object.__setattr__(self, "t_start", _nonnegative("t_start", self.t_start))
-        v_max = _positive("v_max", self.v_max)
-        a_max = _positive("a_max", self.a_max)
+        object.__setattr__(self, "t_start", nonnegative("t_start", self.t_start))
+        v_max = positive("v_max", self.v_max)
+        a_max = positive("a_max", self.a_max)
         object.__setattr__(self, "v_max", v_max)
         object.__setattr__(self, "a_max", a_max)
         distance, unit = _line(start, end)
@@ -348,7 +263,7 @@ def _double_box(tau: np.ndarray, n: int, t1: float, t2: float) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class SmoothWaypointReference(_ValueEquality, Reference):
+class SmoothWaypointReference(ValueEquality, Reference):
     """Maneuver 2 with jerk and snap limits, the variant proposed in Sec. 9.
 
     The path coordinate's acceleration is a trapezoid's piecewise constant
@@ -397,8 +312,8 @@ class SmoothWaypointReference(_ValueEquality, Reference):
         start, end = vector3("start", self.start), vector3("end", self.end)
         object.__setattr__(self, "start", start)
         object.__setattr__(self, "end", end)
-        object.__setattr__(self, "t_start", _nonnegative("t_start", self.t_start))
-        limits = {k: _positive(k, getattr(self, k)) for k in ("v_max", "a_max", "j_max", "s_max")}
+        object.__setattr__(self, "t_start", nonnegative("t_start", self.t_start))
+        limits = {k: positive(k, getattr(self, k)) for k in ("v_max", "a_max", "j_max", "s_max")}
         for k, v in limits.items():
             object.__setattr__(self, k, v)
         v_max, a_max = limits["v_max"], limits["a_max"]
@@ -471,7 +386,7 @@ class SmoothWaypointReference(_ValueEquality, Reference):
 
 
 @dataclass(frozen=True, eq=False)
-class CircleReference(_ValueEquality, Reference):
+class CircleReference(ValueEquality, Reference):
     """Constant-speed horizontal circle through `start` (Maneuver 3, Sec. 7).
 
     Holds at `start` until `t_start`, then goes `laps` times round a circle of `radius` at
@@ -504,13 +419,10 @@ class CircleReference(_ValueEquality, Reference):
     def __post_init__(self) -> None:
         start = vector3("start", self.start)
         object.__setattr__(self, "start", start)
-        object.__setattr__(self, "radius", _positive("radius", self.radius))
-        object.__setattr__(self, "period", _positive("period", self.period))
-        object.__setattr__(self, "t_start", _nonnegative("t_start", self.t_start))
-        laps = self.laps
-        if isinstance(laps, bool) or not isinstance(laps, int | np.integer) or laps < 1:
-            raise ValueError(f"laps: must be an integer >= 1, got {laps!r}")
-        object.__setattr__(self, "laps", int(laps))
+        object.__setattr__(self, "radius", positive("radius", self.radius))
+        object.__setattr__(self, "period", positive("period", self.period))
+        object.__setattr__(self, "t_start", nonnegative("t_start", self.t_start))
+        object.__setattr__(self, "laps", integer("laps", self.laps))
         if self.direction not in DIRECTIONS:
             raise ValueError(f"direction: must be one of {DIRECTIONS}, got {self.direction!r}")
         centre = start + self._sense * self.radius * np.array([0.0, 1.0, 0.0])
@@ -550,259 +462,3 @@ class CircleReference(_ValueEquality, Reference):
         velocity = np.where(gate, r * omega * np.stack([cos, k * sin, zero], axis=-1), 0.0)
         acceleration = np.where(gate, r * omega**2 * np.stack([-sin, k * cos, zero], axis=-1), 0.0)
         return ReferenceSample(self.start + offset, velocity, acceleration)
-
-
-# ----------------------------------------------------------------------------- maneuvers
-
-
-@dataclass(frozen=True, eq=False)
-class Kick(_ValueEquality):
-    """At `time` the simulator SETS the load's velocity to `velocity` (Sec. 7.2).
-
-    Parameters
-    ----------
-    time : float [s], >= 0
-    velocity : array_like (3,) [m/s]
-        NED load velocity after the kick (stored read-only).
-    """
-
-    time: float  # [s] when; Sec. 7.2 (the paper's times are not ours, see HoverParams)
-    velocity: np.ndarray  # (3,) [m/s] NED; Sec. 7.2: 5 and 10 ft/s along x
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "time", _nonnegative("time", self.time))
-        object.__setattr__(self, "velocity", vector3("velocity", self.velocity))
-
-
-@dataclass(frozen=True, eq=False)
-class Maneuver(_ValueEquality):
-    """A reference, how long to fly it, and the load velocity kicks.
-
-    Parameters
-    ----------
-    name : str
-    reference : Reference
-        The load reference.
-    duration : float [s], > 0
-        Episode length.
-    kicks : iterable of Kick
-        Stored as a tuple sorted by time; times must be distinct and within [0, duration].
-    """
-
-    name: str  # maneuver name, e.g. one of MANEUVER_NAMES
-    reference: Reference  # load reference; Sec. 7
-    duration: float  # [s] episode length
-    kicks: tuple[Kick, ...] = ()  # load velocity resets; Sec. 7.2
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise ValueError(f"name: must be a non-empty str, got {self.name!r}")
-        if not isinstance(self.reference, Reference):
-            raise ValueError(f"reference: expected a Reference, got {type(self.reference)}")
-        duration = _positive("duration", self.duration)
-        object.__setattr__(self, "duration", duration)
-        if not isinstance(self.kicks, Iterable):
-            raise ValueError(f"kicks: expected a tuple of Kick, got {self.kicks!r}")
-        kicks = tuple(self.kicks)
-        for k in kicks:
-            if not isinstance(k, Kick):
-                raise ValueError(f"kicks: every entry must be a Kick, got {k!r}")
-            if k.time > duration:
-                raise ValueError(f"kicks: times must lie in [0, duration={duration}], got {k.time}")
-        kicks = tuple(sorted(kicks, key=lambda k: k.time))
-        times = [k.time for k in kicks]
-        if len(set(times)) != len(times):
-            raise ValueError(f"kicks: times must be distinct, got {times}")
-        object.__setattr__(self, "kicks", kicks)
-
-
-@dataclass(frozen=True)
-class HoverParams:
-    """Parameters of Maneuver 1 (hover with load velocity kicks); `make_maneuver` overrides."""
-
-    position: ArrayLike = (0.0, 0.0, -LOAD_ALTITUDE)  # (3,) [m] Sec. 7; altitude E: LOAD_ALTITUDE
-    kicks: tuple[Kick, ...] = (
-        # Sec. 7.2 uses 5 and 10 ft/s along x; the times are E: 40 s apart so that the 30 s
-        # after the second kick of Sec. 7.1 ("12 ft oscillation 30 s after") fit in.
-        Kick(10.0, (5.0 * FT, 0.0, 0.0)),
-        Kick(50.0, (10.0 * FT, 0.0, 0.0)),
-    )
-    duration: float = 90.0  # [s] E: 40 s after the second kick
-
-
-@dataclass(frozen=True)
-class WaypointParams:
-    """Parameters of Maneuver 2 (way-point); `make_maneuver` overrides."""
-
-    start: ArrayLike = (0.0, 0.0, -LOAD_ALTITUDE)  # (3,) [m] E: origin at LOAD_ALTITUDE
-    end: ArrayLike = (46.0 * FT, 115.0 * FT, -LOAD_ALTITUDE)  # (3,) [m] Sec. 7: ~46 ft, ~115 ft
-    t_start: float = 5.0  # [s] E: a short hover first, to settle
-    v_max: float = 10.0 * FT  # [m/s] Sec. 7: 10 ft/s
-    a_max: float = 2.0 * FT  # [m/s^2] Sec. 7: 2 ft/s^2
-    duration: float = 45.0  # [s] E: 17.4 s of motion plus ~23 s to settle
-    kicks: tuple[Kick, ...] = ()  # Sec. 7: none
-
-
-@dataclass(frozen=True)
-class SmoothWaypointParams(WaypointParams):
-    """Maneuver 2 with jerk and snap limits (Sec. 9); `make_maneuver` overrides."""
-
-    j_max: float = 2.0 * FT  # [m/s^3] E: full acceleration in 1 s (Sec. 9 leaves it open)
-    s_max: float = 4.0 * FT  # [m/s^4] E: full jerk in 0.5 s (Sec. 9 leaves it open)
-
-
-@dataclass(frozen=True)
-class CircleParams:
-    """Parameters of Maneuver 3 (circle); `make_maneuver` overrides."""
-
-    start: ArrayLike = (0.0, 0.0, -LOAD_ALTITUDE)  # (3,) [m] E: origin at LOAD_ALTITUDE
-    radius: float = 50.0 * FT  # [m] Sec. 7: 50 ft
-    period: float = 75.0  # [s] Sec. 7: one lap per 75 s (4.19 ft/s)
-    t_start: float = 5.0  # [s] E: a short hover first, to settle
-    laps: int = 1  # [-] Sec. 7: one circle
-    direction: Direction = "clockwise"  # E: the paper does not say; starts heading north
-    duration: float = 90.0  # [s] E: 75 s lap plus 10 s to settle
-    kicks: tuple[Kick, ...] = ()  # Sec. 7: none
-
-
-def _hover(p: HoverParams) -> Maneuver:
-    return Maneuver("hover", HoverReference(p.position), p.duration, p.kicks)
-
-
-def _waypoint(p: WaypointParams) -> Maneuver:
-    ref = WaypointReference(p.start, p.end, p.t_start, p.v_max, p.a_max)
-    return Maneuver("waypoint", ref, p.duration, p.kicks)
-
-
-def _waypoint_smooth(p: SmoothWaypointParams) -> Maneuver:
-    ref = SmoothWaypointReference(p.start, p.end, p.t_start, p.v_max, p.a_max, p.j_max, p.s_max)
-    return Maneuver("waypoint_smooth", ref, p.duration, p.kicks)
-
-
-def _circle(p: CircleParams) -> Maneuver:
-    ref = CircleReference(p.start, p.radius, p.period, p.t_start, p.laps, p.direction)
-    return Maneuver("circle", ref, p.duration, p.kicks)
-
-
-_BUILDERS: dict[str, tuple[Any, Callable[[Any], Maneuver]]] = {
-    "hover": (HoverParams(), _hover),
-    "waypoint": (WaypointParams(), _waypoint),
-    "circle": (CircleParams(), _circle),
-    "waypoint_smooth": (SmoothWaypointParams(), _waypoint_smooth),
-}
-MANEUVER_NAMES: tuple[str, ...] = tuple(_BUILDERS)
-MANEUVER_DEFAULTS = MappingProxyType({name: p for name, (p, _) in _BUILDERS.items()})
-
-
-def make_maneuver(name: str, **overrides: Any) -> Maneuver:
-    """Build one of the paper's maneuvers (`MANEUVER_NAMES`) with optional field overrides.
-
-    Parameters
-    ----------
-    name : {"hover", "waypoint", "circle", "waypoint_smooth"}
-    **overrides
-        Replace fields of the maneuver's parameters (`MANEUVER_DEFAULTS[name]`, e.g.
-        ``kicks=()`` or ``radius=20.0``), SI units.
-
-    Returns
-    -------
-    Maneuver
-
-    Raises
-    ------
-    ValueError
-        For an unknown name or override key (listing the allowed ones) or a bad value.
-    """
-    if not isinstance(name, str) or name not in _BUILDERS:
-        raise ValueError(f"name: unknown maneuver {name!r}; known: {', '.join(MANEUVER_NAMES)}")
-    defaults, build = _BUILDERS[name]
-    allowed = [f.name for f in fields(defaults)]
-    unknown = sorted(set(overrides) - set(allowed))
-    if unknown:
-        raise ValueError(
-            f"{unknown[0]}: not a parameter of maneuver {name!r}; allowed: {', '.join(allowed)}"
-        )
-    return build(replace(defaults, **overrides))
-
-
-# ----------------------------------------------------------------------------- task
-
-
-@dataclass(frozen=True, eq=False)
-class Task(_ValueEquality):
-    """What a controller may know before it starts (docs/design.md#task); not the kicks.
-
-    Parameters
-    ----------
-    reference : Reference
-        The load reference.
-    episode_length : float [s], > 0
-    vehicle_mass, load_mass : float [kg], > 0
-    cable_length : float [m], > 0
-    gravity : float [m/s^2], > 0
-    guidance_period : float [s], in (0, episode_length]
-    attachment_offset : array_like (3,) [m]
-        Body-frame (FRD) vector from the vehicle's centre of mass to the cable hook.
-    """
-
-    reference: Reference  # load reference; Sec. 7
-    episode_length: float  # [s] the maneuver's duration
-    vehicle_mass: float = 64.0  # [kg] Sec. 1
-    load_mass: float = 8.4 * LB  # [kg] Sec. 4: 8.4 lb
-    cable_length: float = 46.0 * FT  # [m] Sec. 4: 46 ft
-    gravity: float = 9.80665  # [m/s^2] standard gravity; E: the paper gives none
-    guidance_period: float = 0.1  # [s] Sec. 6.1: dt = 0.1 s
-    attachment_offset: np.ndarray = (0.0, 0.0, 0.0)  # (3,) [m] body frame; E: hook at the CoM
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.reference, Reference):
-            raise ValueError(f"reference: expected a Reference, got {type(self.reference)}")
-        for name in ("episode_length", "vehicle_mass", "load_mass", "cable_length", "gravity"):
-            object.__setattr__(self, name, _positive(name, getattr(self, name)))
-        period = _positive("guidance_period", self.guidance_period)
-        if period > self.episode_length:
-            raise ValueError(
-                f"guidance_period: must lie in (0, episode_length={self.episode_length}], "
-                f"got {self.guidance_period!r}"
-            )
-        object.__setattr__(self, "guidance_period", period)
-        offset = vector3("attachment_offset", self.attachment_offset)
-        object.__setattr__(self, "attachment_offset", offset)
-
-    @classmethod
-    def from_maneuver(cls, maneuver: Maneuver, **nominal: Any) -> Task:
-        """Task of `maneuver`: its reference and duration, never its kicks.
-
-        Parameters
-        ----------
-        maneuver : Maneuver
-        **nominal
-            Other Task fields (vehicle_mass, load_mass, cable_length, gravity,
-            guidance_period, attachment_offset).
-        """
-        if not isinstance(maneuver, Maneuver):
-            raise ValueError(f"maneuver: expected a Maneuver, got {type(maneuver)}")
-        allowed = [f.name for f in fields(cls) if f.name not in ("reference", "episode_length")]
-        unknown = sorted(set(nominal) - set(allowed))
-        if unknown:
-            raise ValueError(
-                f"{unknown[0]}: not a nominal Task field (reference and episode_length come "
-                f"from the maneuver); allowed: {', '.join(allowed)}"
-            )
-        return cls(reference=maneuver.reference, episode_length=maneuver.duration, **nominal)
-
-    def load_reference(self, t: ArrayLike) -> ReferenceSample:
-        """Load reference at times `t` [s]; entries t.shape + (3,) [m, m/s, m/s^2]."""
-        return self.reference.load(t)
-
-    def vehicle_reference(self, t: ArrayLike) -> ReferenceSample:
-        """Vehicle reference: the load reference raised by the cable length (Sec. 7).
-
-        Position z - cable_length, same velocity and acceleration; entries t.shape + (3,).
-        The attachment offset is not applied (the paper's references differ by the altitude
-        offset only).
-        """
-        sample = self.reference.load(t)
-        position = sample.position.copy()
-        position[..., 2] -= self.cable_length
-        return ReferenceSample(position, sample.velocity, sample.acceleration)

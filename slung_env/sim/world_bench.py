@@ -20,13 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from slung_env.evaluation.bench import BenchmarkTable
+from slung_env import GUIDANCE_PERIOD
+from slung_env.evaluation.benchmarks import BenchmarkTable
 from slung_env.maneuvers import Task, make_maneuver
 from slung_env.sim.cable import CableParams
 from slung_env.sim.world import World, WorldParams, _advance_ticks
 from slung_env.units import FT
 
-GUIDANCE_PERIOD = 0.1  # [s]
 REFERENCE_SEGMENTS = 40  # the "fine" explicit line the others are compared with
 DURATION, REPEATS = 20.0, 5  # [s] simulated per run, runs per case (median): full
 QUICK_DURATION, QUICK_REPEATS = 5.0, 3  # the same for quick=True

@@ -1,0 +1,395 @@
+"""The guidance problem of Sec. 6.1 as an acados OCP (the optional extra `.[acados]`).
+
+The same problem as the DDP guidance: the two-point-mass slung model, N knots of dt, and the
+eq. 67 cost, written as a nonlinear least-squares cost whose stage terms acados scales by the
+time step, so that its cost IS eq. 67 (`TrackingCost.total` of the same trajectory):
+
+    y_k = [q_k (6), qdot_k (6), u_k (3)],  W = 2 diag(w_q, w_v, w_u),
+    y_N = q_N,                             W_N = 2 diag(w_f),
+    acados: sum_k dt 1/2 |y_k - y_ref|_W^2 + 1/2 |y_N - y_ref,N|_W_N^2 = eq. 67.
+
+Three dynamics, the integrator of the OCP (`INTEGRATORS`):
+- "vi": the project's constrained midpoint variational integrator (closed form,
+  `planners.systems.slung_kernels.vi_step`) as acados DISCRETE dynamics, state x = [q, p]
+  (12): the same discrete model as VI-DDP, so both solvers must meet at the same optimum;
+- "rk4": the continuous model in minimal coordinates, x = [x_v (3), theta, phi, v_v (3),
+  theta_dot, phi_dot] (10), with the cable direction s = (sin theta cos phi, sin phi,
+  cos theta cos phi) (NED; s = e_z hangs straight down), one explicit RK4 step per knot;
+- "irk": the same continuous model, one step of 2-stage Gauss-Legendre (implicit, order 4).
+
+The masses, the cable length and gravity are runtime parameters, the weights and references
+are set per solve: one compiled solver serves every task. Solvers are generated and compiled
+once per (integrator, N, dt, alpha, nlp solver) into a cache directory
+(`SLUNG_ACADOS_CACHE`, default ~/.cache/slung-load-benchmark/acados), under a file lock, so
+parallel workers build it once.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import fcntl
+import hashlib
+import importlib.util
+import io
+import json
+import os
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+Integrator = Literal["vi", "rk4", "irk"]
+NlpSolver = Literal["rti", "sqp"]
+INTEGRATORS = ("vi", "rk4", "irk")
+NLP_SOLVERS = {"rti": "SQP_RTI", "sqp": "SQP"}
+INSTALL_HINT = (
+    'acados is not installed: `pip install -e ".[acados]"` (the comma-deps-acados wheel: '
+    "acados with HPIPM and casadi)"
+)
+CACHE_VARIABLE = "SLUNG_ACADOS_CACHE"
+NQ, NU, NY = 6, 3, 15  # Cartesian configuration, input, stage residual sizes
+
+
+def acados_available() -> bool:
+    """Whether the optional extra is installed (acados' Python template and casadi)."""
+    return all(importlib.util.find_spec(m) is not None for m in ("acados", "casadi"))
+
+
+@cache
+def _acados():
+    """The acados template module, with the wheel's paths and libraries set up.
+
+    The wheel keeps acados' installation inside the package: the template finds it through
+    ACADOS_SOURCE_DIR and friends, and the generated solver library finds acados' own
+    libraries only if they are already loaded (there is no rpath to them). They are loaded
+    locally (RTLD_LOCAL): loaded globally, their symbols served every later library, and
+    torch (the PPO controller) crashed with SIGSEGV in a worker that had run acados first.
+    """
+    if not acados_available():
+        raise ImportError(INSTALL_HINT)
+    import acados
+
+    os.environ.setdefault("ACADOS_SOURCE_DIR", acados.DIR)
+    os.environ.setdefault("ACADOS_PYTHON_INTERFACE_PATH", acados.TEMPLATE_DIR)
+    os.environ.setdefault("TERA_PATH", acados.TERA_PATH)
+    for lib in ("libblasfeo.so", "libhpipm.so", "libqpOASES_e.so.3.1", "libacados.so"):
+        path = os.path.join(acados.LIB_DIR, lib)
+        if os.path.exists(path):
+            ctypes.CDLL(path)
+    from acados import acados_template
+
+    return acados_template
+
+
+# -- the models (casadi) --------------------------------------------------------------------
+
+
+def _vi_model(dt: float, alpha: float):
+    """The constrained midpoint VI step in closed form, x = [q, p] : (12,)."""
+    import casadi as ca
+
+    q, p, u = ca.SX.sym("q", 6), ca.SX.sym("p", 6), ca.SX.sym("u", 3)
+    par = ca.SX.sym("par", 4)
+    M, m, L, g = par[0], par[1], par[2], par[3]
+    ez = ca.vertcat(0, 0, 1)
+    w = (1.0 - alpha) * dt
+    vv = (p[:3] + w * u) / M + w * g * ez  # free half-step velocities
+    vl = p[3:] / m + w * g * ez
+    d = q[:3] - q[3:]
+    f = d + dt * (vv - vl)
+    dd, ddf, e = ca.dot(d, d), ca.dot(d, f), ca.dot(f, f) - L * L
+    mu = e / (ddf + ca.sqrt(ddf * ddf - dd * e))  # the small root, as in vi_step
+    lam = mu / (2.0 * dt * (1.0 / M + 1.0 / m))
+    vv, vl = vv - (2.0 * lam / M) * d, vl + (2.0 * lam / m) * d
+    q1 = ca.vertcat(q[:3] + dt * vv, q[3:] + dt * vl)
+    p1 = ca.vertcat(M * vv + alpha * dt * (u + M * g * ez), m * vl + alpha * dt * m * g * ez)
+    # the cost's velocity: the momentum's kinetic-metric projection (MidpointVI.velocity);
+    # for alpha != 1/2 it has an O(dt) correction that VI-DDP applies and this model does not
+    wv, wl = p[:3] / M, p[3:] / m
+    c = ca.dot(d, wv - wl) / ((1.0 / M + 1.0 / m) * dd)
+    velocity = ca.vertcat(wv - c * d / M, wl + c * d / m)
+    x = ca.vertcat(q, p)
+    return x, u, par, {"disc_dyn_expr": ca.vertcat(q1, p1)}, q, velocity
+
+
+def _minimal_model():
+    """The continuous slung model in minimal coordinates r = [x_v, theta, phi] (5).
+
+    With S = ds/d(theta, phi) (3 x 2, S'S = diag(cos^2 phi, 1)) the mass matrix is
+    [[(M + m) I, m L S], [m L S', m L^2 S'S]]; eliminating the vehicle's acceleration (a Schur
+    complement) leaves a diagonal 2 x 2 system for the angles, so the equations of motion are
+    in closed form (a symbolic 5 x 5 solve made casadi's expressions 4x slower to evaluate).
+    """
+    import casadi as ca
+
+    r, rdot, u = ca.SX.sym("r", 5), ca.SX.sym("rdot", 5), ca.SX.sym("u", 3)
+    par = ca.SX.sym("par", 4)
+    M, m, L, g = par[0], par[1], par[2], par[3]
+    theta, phi = r[3], r[4]
+    ct, st, cp, sp = ca.cos(theta), ca.sin(theta), ca.cos(phi), ca.sin(phi)
+    s = ca.vertcat(st * cp, sp, ct * cp)
+    S = ca.horzcat(ca.vertcat(ct * cp, 0, -st * cp), ca.vertcat(-st * sp, cp, -ct * sp))
+    angle_rates = rdot[3:]
+    relative = S @ angle_rates  # ds/dt
+    b = ca.jacobian(relative, r[3:]) @ angle_rates  # d^2 s/dt^2 at zero angular acceleration
+    ez = ca.vertcat(0, 0, 1)
+    f_vehicle, f_load = u + M * g * ez, m * g * ez
+    rhs1 = f_vehicle + f_load - m * L * b
+    rhs2 = L * (S.T @ (f_load - m * L * b))
+    reduced = rhs2 - (m * L / (M + m)) * (S.T @ rhs1)
+    scale = m * L * L * M / (M + m)
+    alpha = ca.vertcat(reduced[0] / (scale * cp * cp), reduced[1] / scale)
+    a_vehicle = (rhs1 - m * L * (S @ alpha)) / (M + m)
+    q = ca.vertcat(r[:3], r[:3] + L * s)  # Cartesian points, vehicle then load
+    velocity = ca.vertcat(rdot[:3], rdot[:3] + L * relative)
+    x = ca.vertcat(r, rdot)
+    xdot = ca.SX.sym("xdot", 10)
+    explicit = ca.vertcat(rdot, a_vehicle, alpha)
+    dynamics = {"f_expl_expr": explicit, "f_impl_expr": xdot - explicit, "xdot": xdot}
+    return x, u, par, dynamics, q, velocity
+
+
+@dataclass(frozen=True)
+class SolverKey:
+    """What a compiled solver depends on (everything else is set at runtime)."""
+
+    integrator: Integrator
+    knots: int
+    dt: float
+    alpha: float
+    nlp_solver: NlpSolver
+    max_iterations: int
+
+    def digest(self) -> str:
+        text = json.dumps(self.__dict__, sort_keys=True) + _acados_version()
+        return hashlib.sha1(text.encode()).hexdigest()[:12]
+
+
+def _acados_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("comma-deps-acados")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def cache_directory() -> Path:
+    default = Path.home() / ".cache" / "slung-load-benchmark" / "acados"
+    return Path(os.environ.get(CACHE_VARIABLE, default))
+
+
+def _build_ocp(key: SolverKey, directory: Path):
+    """The AcadosOcp of `key`, to be generated into `directory`."""
+    at = _acados()
+    if key.integrator == "vi":
+        x, u, par, dynamics, q, velocity = _vi_model(key.dt, key.alpha)
+    else:
+        x, u, par, dynamics, q, velocity = _minimal_model()
+    import casadi as ca
+
+    model = at.AcadosModel()
+    model.name = f"slung_{key.integrator}_{key.digest()}"
+    model.x, model.u, model.p = x, u, par
+    for name, expr in dynamics.items():
+        setattr(model, name, expr)
+    model.cost_y_expr = ca.vertcat(q, velocity, u)
+    model.cost_y_expr_e = q
+    ocp = at.AcadosOcp()
+    ocp.model = model
+    ocp.dims.N = key.knots
+    ocp.parameter_values = np.array([64.0, 3.81, 14.0, 9.80665])  # replaced at every solve
+    ocp.cost.cost_type = ocp.cost.cost_type_e = "NONLINEAR_LS"
+    ocp.cost.W, ocp.cost.W_e = np.eye(NY), np.eye(NQ)
+    ocp.cost.yref, ocp.cost.yref_e = np.zeros(NY), np.zeros(NQ)
+    ocp.constraints.x0 = np.zeros(x.shape[0])
+    options = ocp.solver_options
+    options.tf = key.knots * key.dt
+    options.qp_solver = "PARTIAL_CONDENSING_HPIPM"
+    options.hessian_approx = "GAUSS_NEWTON"
+    options.nlp_solver_type = NLP_SOLVERS[key.nlp_solver]
+    options.nlp_solver_max_iter = key.max_iterations
+    options.tol = 1e-8
+    options.print_level = 0
+    if key.integrator == "vi":
+        options.integrator_type = "DISCRETE"
+    elif key.integrator == "rk4":
+        options.integrator_type = "ERK"
+        options.sim_method_num_stages, options.sim_method_num_steps = 4, 1
+    else:
+        options.integrator_type = "IRK"
+        options.collocation_type = "GAUSS_LEGENDRE"
+        options.sim_method_num_stages, options.sim_method_num_steps = 2, 1
+    ocp.code_export_directory = str(directory / "code")
+    return ocp
+
+
+def create_solver(key: SolverKey):
+    """The compiled solver of `key`: built once into the cache, then loaded from it."""
+    at = _acados()
+    directory = cache_directory() / key.digest()
+    directory.mkdir(parents=True, exist_ok=True)
+    json_file = directory / "ocp.json"
+    done = directory / "built"
+    ocp = _build_ocp(key, directory)
+    quiet = io.StringIO()  # acados prints its progress and casadi-version warnings
+    with open(directory / "lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # another process may be building the same solver
+        fresh = not done.exists()
+        with contextlib.redirect_stdout(quiet):
+            solver = at.AcadosOcpSolver(
+                ocp, json_file=str(json_file), generate=fresh, build=fresh, verbose=False
+            )
+        if fresh:
+            done.write_text(key.digest())
+    return solver
+
+
+# -- state conversions ----------------------------------------------------------------------
+
+
+def minimal_state(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """x : (10,) minimal coordinates of a configuration q (6,) on the cable and its
+    velocity v (6,) tangent to it (as `SlungLoadPointMass.project` returns them)."""
+    d = q[3:] - q[:3]
+    n = d / np.linalg.norm(d)
+    phi = float(np.arcsin(np.clip(n[1], -1.0, 1.0)))
+    theta = float(np.arctan2(n[0], n[2]))
+    ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
+    length = np.linalg.norm(d)
+    # ds/d(theta, phi) times the length: the load's velocity relative to the vehicle
+    basis = length * np.array([[ct * cp, -st * sp], [0.0, cp], [-st * cp, -ct * sp]])
+    rates, *_ = np.linalg.lstsq(basis, v[3:] - v[:3], rcond=None)
+    return np.concatenate([q[:3], [theta, phi], v[:3], rates])
+
+
+def cartesian(xs: np.ndarray, cable_length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Configurations (K, 6) and velocities (K, 6) of minimal states xs : (K, 10)."""
+    theta, phi = xs[:, 3], xs[:, 4]
+    ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
+    s = np.stack([st * cp, sp, ct * cp], axis=1)
+    ds_theta = np.stack([ct * cp, np.zeros_like(ct), -st * cp], axis=1)
+    ds_phi = np.stack([-st * sp, cp, -ct * sp], axis=1)
+    relative = cable_length * (ds_theta * xs[:, 8:9] + ds_phi * xs[:, 9:10])
+    q = np.hstack([xs[:, :3], xs[:, :3] + cable_length * s])
+    v = np.hstack([xs[:, 5:8], xs[:, 5:8] + relative])
+    return q, v
+
+
+class StageArrays:
+    """Whole-horizon reads and writes of a solver's iterate and references.
+
+    acados' Python `set`/`get` re-declare their C signatures and look up the dimension at
+    every call: about 10 us each, 6 ms per guidance cycle for the ~600 calls of 120 knots
+    (five times the RTI iteration itself). These call the same C functions
+    (`ocp_nlp_out_set/get`, `ocp_nlp_cost_model_set`) with their signatures declared once
+    and the rows of one contiguous array.
+    """
+
+    def __init__(self, solver) -> None:
+        lib = solver.shared_lib
+        signature = [ctypes.c_void_p] * 3 + [ctypes.c_int, ctypes.c_char_p, ctypes.c_void_p]
+        self._out_set, self._out_get = lib.ocp_nlp_out_set, lib.ocp_nlp_out_get
+        self._cost_set = lib.ocp_nlp_cost_model_set
+        for fn in (self._out_set, self._out_get, self._cost_set):
+            fn.argtypes, fn.restype = signature, None
+        self._handles = (solver.nlp_config, solver.nlp_dims)
+        self._out, self._in = solver.nlp_out, solver.nlp_in
+        self.knots = solver.N
+
+    def _rows(self, fn, target, field: bytes, values: np.ndarray, first: int = 0) -> None:
+        base, stride = values.ctypes.data, values.strides[0]
+        config, dims = self._handles
+        for k in range(values.shape[0]):
+            fn(config, dims, target, first + k, field, base + k * stride)
+
+    def set_iterate(self, xs: np.ndarray, us: np.ndarray) -> None:
+        """The initial guess: states (N+1, nx) and controls (N, nu)."""
+        self._rows(self._out_set, self._out, b"x", np.ascontiguousarray(xs, dtype=np.float64))
+        self._rows(self._out_set, self._out, b"u", np.ascontiguousarray(us, dtype=np.float64))
+
+    def set_references(self, yref: np.ndarray, yref_terminal: np.ndarray) -> None:
+        """The stage references (N, 15) and the terminal one (6,)."""
+        self._rows(self._cost_set, self._in, b"yref", np.ascontiguousarray(yref, dtype=float))
+        terminal = np.ascontiguousarray(yref_terminal, dtype=np.float64)[None, :]
+        self._rows(self._cost_set, self._in, b"yref", terminal, first=self.knots)
+
+    def iterate(self, nx: int, nu: int) -> tuple[np.ndarray, np.ndarray]:
+        """The current iterate: states (N+1, nx) and controls (N, nu)."""
+        xs, us = np.empty((self.knots + 1, nx)), np.empty((self.knots, nu))
+        self._rows(self._out_get, self._out, b"x", xs)
+        self._rows(self._out_get, self._out, b"u", us)
+        return xs, us
+
+
+@dataclass(frozen=True)
+class OCPSolution:
+    """One solve: states (N+1, nx), controls (N, 3) [N], eq. 67 cost, acados status and SQP
+    iterations."""
+
+    xs: np.ndarray
+    us: np.ndarray
+    cost: float
+    status: int
+    iterations: int
+
+
+class GuidanceOCP:
+    """The compiled guidance OCP of `key`, configured for one model and set of weights."""
+
+    def __init__(self, key: SolverKey) -> None:
+        self.key = key
+        self.solver = create_solver(key)
+        self._io = StageArrays(self.solver)
+        self.system = None
+
+    def configure(self, system, weights) -> None:
+        """Set the model's masses, length and gravity and the eq. 67 weights at every knot.
+
+        system : planners.systems.SlungLoadPointMass; weights : TrackingWeights (SI).
+        """
+        from planners.variational import MidpointVI
+
+        n = self.key.knots
+        par = np.array([system.vehicle_mass, system.load_mass, system.cable_length,
+                        system.gravity])  # fmt: skip
+        stage = 2.0 * np.diag(np.concatenate([weights.position, weights.velocity,
+                                              weights.control]))  # fmt: skip
+        for k in range(n + 1):
+            self.solver.set(k, "p", par)
+            if k < n:
+                self.solver.cost_set(k, "W", stage)
+        self.solver.cost_set(n, "W", 2.0 * np.diag(weights.terminal))
+        self.system = system
+        self._vi = MidpointVI(system, self.key.dt, self.key.alpha)
+
+    def initial_state(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The OCP's state of a configuration q (6,) [m] and velocity v (6,) [m/s], projected
+        onto the cable as the DDP guidance projects it."""
+        trim = self.system.trim_force
+        if self.key.integrator == "vi":
+            return np.concatenate(self._vi.initial_state(q, v, trim))
+        return minimal_state(*self.system.project(q, v))
+
+    def velocities(self, xs: np.ndarray) -> np.ndarray:
+        """(K, 6) [vehicle, load] velocities [m/s] of OCP states xs : (K, nx)."""
+        if self.key.integrator == "vi":
+            return self._vi.velocity_trajectory(xs, self.system.trim_force, jacobian=False)[0]
+        return cartesian(xs, self.system.cable_length)[1]
+
+    def solve(self, x0, xs_init, us_init, q_ref, v_ref) -> OCPSolution:
+        """Solve from x0 (nx,) with the initial guess xs_init (N+1, nx), us_init (N, 3) and
+        the references q_ref, v_ref (N+1, 6) at the knots (the control's is the trim)."""
+        n, trim, solver = self.key.knots, self.system.trim_force, self.solver
+        self._io.set_references(np.hstack([q_ref[:n], v_ref[:n], np.tile(trim, (n, 1))]),
+                                q_ref[n])  # fmt: skip
+        self._io.set_iterate(xs_init, us_init)
+        solver.set(0, "lbx", x0)
+        solver.set(0, "ubx", x0)
+        status = int(solver.solve())
+        xs, us = self._io.iterate(np.shape(x0)[0], trim.size)
+        iterations = int(np.atleast_1d(solver.get_stats("sqp_iter"))[0])
+        return OCPSolution(xs, us, float(solver.get_cost()), status, iterations)

@@ -1,0 +1,194 @@
+"""The guidance benchmark (`slung-eval bench guidance`): one receding-horizon cycle per solver.
+
+One guidance cycle (N = 120, dt = 0.1 s) from a load kicked to 10 ft/s, cold started from the
+trim, side by side in one process (`planners.integrator_bench.measure`): VI-DDP and Euler-DDP
+(up to 5 DDP iterations with the Armijo search, or the paper's stop rule), crocoddyl's FDDP on
+the equivalent problem (the optional `bench` extra), and acados (the optional `acados` extra):
+one SQP real-time iteration and a converged SQP, with RK4 and with the VI as discrete
+dynamics. Each row gives its plan's eq. 67 cost, so that time is read beside what it buys.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+import numpy as np
+
+from planners.cost import TrackingCost, TrackingWeights
+from planners.euler import EulerDiscretization
+from planners.integrator_bench import QUICK_REPEATS, REPEATS, BenchRow, measure
+from planners.systems import SlungLoadPointMass
+from planners.variational import MidpointVI
+from slung_env.evaluation.benchmarks import BenchmarkTable
+from slung_env.units import FT
+
+HORIZON_KNOTS = 120  # N, the paper's 12 s horizon at dt = 0.1 s (Sec. 6.1)
+GUIDANCE_DT = 0.1  # [s], Sec. 6.1
+
+
+def _problem():
+    """(system, q, v, q_ref, v_ref): hover at 34 m with the load kicked to 10 ft/s north."""
+    system = SlungLoadPointMass()
+    q = system.hanging_configuration([0.0, 0.0, -34.0])
+    v = np.array([0.0, 0.0, 0.0, 10.0 * FT, 0.0, 0.0])
+    q_ref, v_ref = np.tile(q, (HORIZON_KNOTS + 1, 1)), np.zeros((HORIZON_KNOTS + 1, 6))
+    return system, q, v, q_ref, v_ref
+
+
+def _guidance_cases(exact_iterations: bool):
+    """One cycle from a load kicked to 10 ft/s, cold started from the trim (N = 120)."""
+    from planners.ddp import DDP, DDPSettings
+
+    system, q, v, q_ref, v_ref = _problem()
+    trim = system.trim_force
+    us0 = np.tile(trim, (HORIZON_KNOTS, 1))
+    settings = DDPSettings(min_expected_decrease=0.0 if exact_iterations else 1e-6)
+    label = "cycle, 5 iterations" if exact_iterations else "cycle, paper stop rule"
+    cases = []
+    for name, model in (
+        ("VI-DDP", MidpointVI(system, GUIDANCE_DT)),
+        ("Euler-DDP", EulerDiscretization(system, GUIDANCE_DT)),
+    ):
+        x0 = np.concatenate(model.initial_state(q, v, trim))
+        ddp = DDP(model, TrackingCost(model, TrackingWeights.paper(), q_ref, v_ref, trim), settings)
+        cases.append((label, name, 1, partial(_ddp_plan, ddp, x0, us0)))
+    if exact_iterations:
+        cases += _acados_cases(system, q, v, q_ref, v_ref)
+    try:
+        from planners import crocoddyl_problem as croc
+    except ImportError:
+        return cases
+    if croc.crocoddyl_available() and exact_iterations:
+        w = TrackingWeights.paper()
+        weights = {
+            k: np.asarray(getattr(w, k)) for k in ("position", "velocity", "control", "terminal")
+        }
+        qp, vp = system.project(q, v)
+        problem = croc.build_problem(qp, vp, q_ref, v_ref, weights, dt=GUIDANCE_DT)
+        cases.append(
+            (
+                label,
+                "crocoddyl FDDP (Euler)",
+                1,
+                partial(_fddp_plan, croc, problem, us0),
+            )
+        )
+    return cases
+
+
+def _acados_cases(system, q, v, q_ref, v_ref):
+    """acados on the same problem, cold started from the trim every call: one SQP-RTI
+    iteration and a converged SQP, with RK4 and with the VI as discrete dynamics."""
+    from planners.acados_ocp import GuidanceOCP, SolverKey, acados_available
+
+    if not acados_available():
+        return []
+    trim = system.trim_force
+    us0 = np.tile(trim, (HORIZON_KNOTS, 1))
+    cases = []
+    for solver, label in (("rti", "acados RTI iteration"), ("sqp", "acados SQP, converged")):
+        for integrator in ("rk4", "vi"):
+            iterations = 1 if solver == "rti" else 50
+            key = SolverKey(integrator, HORIZON_KNOTS, GUIDANCE_DT, 0.5, solver, iterations)
+            ocp = GuidanceOCP(key)
+            ocp.configure(system, TrackingWeights.paper())
+            x0 = ocp.initial_state(q, v)
+            xs0 = np.tile(x0, (HORIZON_KNOTS + 1, 1))
+            cycle = partial(_ocp_plan, ocp, x0, xs0, us0, q_ref, v_ref)
+            cases.append(("cycle, 5 iterations", f"{label} ({integrator.upper()})", 1, cycle))
+    return cases
+
+
+# Each case returns its plan: (its own cost, its controls (N, 3) [N]).
+
+
+def _ddp_plan(ddp, x0, us0):
+    result = ddp.solve(x0, us0)
+    return result.cost, result.us
+
+
+def _fddp_plan(croc, problem, us0):
+    result = croc.solve_fddp(problem, max_iterations=5, us_init=us0)
+    return result.cost, result.us
+
+
+def _ocp_plan(ocp, x0, xs0, us0, q_ref, v_ref):
+    solution = ocp.solve(x0, xs0, us0, q_ref, v_ref)
+    return solution.cost, solution.us
+
+
+def _cost_on_the_vi(us: np.ndarray) -> float:
+    """Eq. 67 of controls us (N, 3) flown from the benchmark's start on the VI model: one
+    yardstick for every plan (an RTI iterate's own cost is that of a trajectory that does not
+    yet satisfy its dynamics, and each solver's model differs)."""
+    system, q, v, q_ref, v_ref = _problem()
+    model = MidpointVI(system, GUIDANCE_DT)
+    x0 = np.concatenate(model.initial_state(q, v, system.trim_force))
+    cost = TrackingCost(model, TrackingWeights.paper(), q_ref, v_ref, system.trim_force)
+    return float(cost.total(model.rollout(x0, us), us))
+
+
+def guidance_benchmark(
+    repeats: int = REPEATS, progress: bool = True
+) -> tuple[list[BenchRow], dict[tuple[str, str], float]]:
+    """One guidance cycle per model (module docstring): the timings, and each case's plan
+    costs by (case, model): eq. 67 on its own model and its controls' on the VI model (every
+    call is a cold start, so every call's are the same)."""
+    cases = _guidance_cases(True) + _guidance_cases(False)
+    rows = measure(cases, repeats, min_time=0.0, progress=progress)
+    costs = {}
+    for case, model, _, fn in cases:
+        own, us = fn()
+        costs[case, model] = (float(own), _cost_on_the_vi(us))
+    return rows, costs
+
+
+def guidance_table(quick: bool = False, progress: bool = True) -> BenchmarkTable:
+    """Cycle times, their share of the 0.1 s period, over VI-DDP's and crocoddyl's (entry point).
+
+    crocoddyl is optional (the `bench` extra): without it its rows are missing, its ratio column
+    reads "-" and the notes say so. It runs the 5-iteration case only.
+    """
+    repeats = QUICK_REPEATS if quick else REPEATS
+    rows, costs = guidance_benchmark(repeats=repeats, progress=progress)
+    croc = {r.case: r.seconds_per_call for r in rows if r.model.startswith("crocoddyl")}
+    ours = {r.case: r.seconds_per_call for r in rows if r.model == "VI-DDP"}
+
+    def ratio(r: BenchRow, base: dict[str, float]) -> str:
+        return f"{r.seconds_per_call / base[r.case]:.2f}" if r.case in base else "-"
+
+    cells = [
+        (
+            r.case,
+            r.model,
+            f"{1e3 * r.seconds_per_call:.3f}",
+            f"{100 * r.seconds_per_call / GUIDANCE_DT:.2f}%",
+            ratio(r, ours),
+            ratio(r, croc),
+            f"{costs[r.case, r.model][0]:,.1f}",
+            f"{costs[r.case, r.model][1]:,.1f}",
+        )
+        for r in rows
+    ]
+    notes = f"Median of {repeats} repeats, cases interleaved."
+    if not croc:
+        notes += " crocoddyl not installed (pip install -e '.[bench]'): its rows are missing."
+    if not any(r.model.startswith("acados") for r in rows):
+        notes += " acados not installed (pip install -e '.[acados]'): its rows are missing."
+    return BenchmarkTable(
+        name="guidance",
+        title=f"Guidance: one cycle (N = {HORIZON_KNOTS}, dt = {GUIDANCE_DT} s, "
+        "up to 5 DDP iterations), cold started from a kicked load",
+        columns=(
+            "case",
+            "planner",
+            "cycle [ms]",
+            f"share of the {GUIDANCE_DT} s period",
+            "time / VI-DDP's",
+            "time / crocoddyl's",
+            "cost, own model",
+            "cost of its controls on the VI",
+        ),
+        rows=tuple(cells),
+        notes=notes,
+    )

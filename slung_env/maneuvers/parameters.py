@@ -1,0 +1,64 @@
+"""The nominal parameters of the paper's maneuvers (Sec. 7, Sec. 9); `make_maneuver` overrides."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from numpy.typing import ArrayLike
+
+from slung_env.maneuvers.maneuver import Kick
+from slung_env.maneuvers.references import Direction
+from slung_env.units import FT
+
+__all__ = ["LOAD_ALTITUDE", "CircleParams", "HoverParams", "SmoothWaypointParams", "WaypointParams"]
+
+LOAD_ALTITUDE = 20.0  # [m] E: the paper gives none; with the 14 m line the vehicle is at 34 m
+
+
+@dataclass(frozen=True)
+class HoverParams:
+    """Parameters of Maneuver 1 (hover with load velocity kicks); `make_maneuver` overrides."""
+
+    position: ArrayLike = (0.0, 0.0, -LOAD_ALTITUDE)  # (3,) [m] Sec. 7; altitude E: LOAD_ALTITUDE
+    kicks: tuple[Kick, ...] = (
+        # Sec. 7.2 uses 5 and 10 ft/s along x; the times are E: 40 s apart so that the 30 s
+        # after the second kick of Sec. 7.1 ("12 ft oscillation 30 s after") fit in.
+        Kick(10.0, (5.0 * FT, 0.0, 0.0)),
+        Kick(50.0, (10.0 * FT, 0.0, 0.0)),
+    )
+    duration: float = 90.0  # [s] E: 40 s after the second kick
+
+
+@dataclass(frozen=True)
+class WaypointParams:
+    """Parameters of Maneuver 2 (way-point); `make_maneuver` overrides."""
+
+    start: ArrayLike = (0.0, 0.0, -LOAD_ALTITUDE)  # (3,) [m] E: origin at LOAD_ALTITUDE
+    end: ArrayLike = (46.0 * FT, 115.0 * FT, -LOAD_ALTITUDE)  # (3,) [m] Sec. 7: ~46 ft, ~115 ft
+    t_start: float = 5.0  # [s] E: a short hover first, to settle
+    v_max: float = 10.0 * FT  # [m/s] Sec. 7: 10 ft/s
+    a_max: float = 2.0 * FT  # [m/s^2] Sec. 7: 2 ft/s^2
+    duration: float = 45.0  # [s] E: 17.4 s of motion plus ~23 s to settle
+    kicks: tuple[Kick, ...] = ()  # Sec. 7: none
+
+
+@dataclass(frozen=True)
+class SmoothWaypointParams(WaypointParams):
+    """Maneuver 2 with jerk and snap limits (Sec. 9); `make_maneuver` overrides."""
+
+    j_max: float = 2.0 * FT  # [m/s^3] E: full acceleration in 1 s (Sec. 9 leaves it open)
+    s_max: float = 4.0 * FT  # [m/s^4] E: full jerk in 0.5 s (Sec. 9 leaves it open)
+
+
+@dataclass(frozen=True)
+class CircleParams:
+    """Parameters of Maneuver 3 (circle); `make_maneuver` overrides."""
+
+    start: ArrayLike = (0.0, 0.0, -LOAD_ALTITUDE)  # (3,) [m] E: origin at LOAD_ALTITUDE
+    radius: float = 50.0 * FT  # [m] Sec. 7: 50 ft
+    period: float = 75.0  # [s] Sec. 7: one lap per 75 s (4.19 ft/s)
+    t_start: float = 5.0  # [s] E: a short hover first, to settle
+    laps: int = 1  # [-] Sec. 7: one circle
+    direction: Direction = "clockwise"  # E: the paper does not say; starts heading north
+    duration: float = 90.0  # [s] E: 75 s lap plus 10 s to settle
+    kicks: tuple[Kick, ...] = ()  # Sec. 7: none

@@ -1,0 +1,98 @@
+"""`Task`: what a controller may know before it starts (docs/design.md#task)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from slung_env import GUIDANCE_PERIOD
+from slung_env._validation import positive, vector3
+from slung_env.maneuvers.equality import ValueEquality
+from slung_env.maneuvers.maneuver import Maneuver
+from slung_env.maneuvers.references import Reference, ReferenceSample
+from slung_env.units import FT, LB
+
+__all__ = ["Task"]
+
+
+@dataclass(frozen=True, eq=False)
+class Task(ValueEquality):
+    """What a controller may know before it starts (docs/design.md#task); not the kicks.
+
+    Parameters
+    ----------
+    reference : Reference
+        The load reference.
+    episode_length : float [s], > 0
+    vehicle_mass, load_mass : float [kg], > 0
+    cable_length : float [m], > 0
+    gravity : float [m/s^2], > 0
+    guidance_period : float [s], in (0, episode_length]
+    attachment_offset : array_like (3,) [m]
+        Body-frame (FRD) vector from the vehicle's centre of mass to the cable hook.
+    """
+
+    reference: Reference  # load reference; Sec. 7
+    episode_length: float  # [s] the maneuver's duration
+    vehicle_mass: float = 64.0  # [kg] Sec. 1
+    load_mass: float = 8.4 * LB  # [kg] Sec. 4: 8.4 lb
+    cable_length: float = 46.0 * FT  # [m] Sec. 4: 46 ft
+    gravity: float = 9.80665  # [m/s^2] standard gravity; E: the paper gives none
+    guidance_period: float = GUIDANCE_PERIOD  # [s] Sec. 6.1: dt = 0.1 s
+    attachment_offset: np.ndarray = (0.0, 0.0, 0.0)  # (3,) [m] body frame; E: hook at the CoM
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.reference, Reference):
+            raise ValueError(f"reference: expected a Reference, got {type(self.reference)}")
+        for name in ("episode_length", "vehicle_mass", "load_mass", "cable_length", "gravity"):
+            object.__setattr__(self, name, positive(name, getattr(self, name)))
+        period = positive("guidance_period", self.guidance_period)
+        if period > self.episode_length:
+            raise ValueError(
+                f"guidance_period: must lie in (0, episode_length={self.episode_length}], "
+                f"got {self.guidance_period!r}"
+            )
+        object.__setattr__(self, "guidance_period", period)
+        offset = vector3("attachment_offset", self.attachment_offset)
+        object.__setattr__(self, "attachment_offset", offset)
+
+    @classmethod
+    def from_maneuver(cls, maneuver: Maneuver, **nominal: Any) -> Task:
+        """Task of `maneuver`: its reference and duration, never its kicks.
+
+        Parameters
+        ----------
+        maneuver : Maneuver
+        **nominal
+            Other Task fields (vehicle_mass, load_mass, cable_length, gravity,
+            guidance_period, attachment_offset).
+        """
+        if not isinstance(maneuver, Maneuver):
+            raise ValueError(f"maneuver: expected a Maneuver, got {type(maneuver)}")
+        allowed = [f.name for f in fields(cls) if f.name not in ("reference", "episode_length")]
+        unknown = sorted(set(nominal) - set(allowed))
+        if unknown:
+            raise ValueError(
+                f"{unknown[0]}: not a nominal Task field (reference and episode_length come "
+                f"from the maneuver); allowed: {', '.join(allowed)}"
+            )
+        return cls(reference=maneuver.reference, episode_length=maneuver.duration, **nominal)
+
+    def load_reference(self, t: ArrayLike) -> ReferenceSample:
+        """Load reference at times `t` [s]; entries t.shape + (3,) [m, m/s, m/s^2]."""
+        return self.reference.load(t)
+
+    def vehicle_reference(self, t: ArrayLike) -> ReferenceSample:
+        """Vehicle reference: the load reference raised by the cable length (Sec. 7).
+
+        Position z - cable_length, same velocity and acceleration; entries t.shape + (3,).
+        The attachment offset is not applied (the paper's references differ by the altitude
+        offset only).
+        """
+        sample = self.reference.load(t)
+        position = sample.position.copy()
+        position[..., 2] -= self.cable_length
+        return ReferenceSample(position, sample.velocity, sample.acceleration)
