@@ -154,6 +154,8 @@ def guidance_table(quick: bool = False, progress: bool = True) -> BenchmarkTable
     croc = {r.case: r.seconds_per_call for r in rows if r.model.startswith("crocoddyl")}
     ours = {r.case: r.seconds_per_call for r in rows if r.model == "VI-DDP"}
 
+    vi_cost = {case: c[1] for (case, model), c in costs.items() if model == "VI-DDP"}
+
     def ratio(r: BenchRow, base: dict[str, float]) -> str:
         return f"{r.seconds_per_call / base[r.case]:.2f}" if r.case in base else "-"
 
@@ -167,6 +169,7 @@ def guidance_table(quick: bool = False, progress: bool = True) -> BenchmarkTable
             ratio(r, croc),
             f"{costs[r.case, r.model][0]:,.1f}",
             f"{costs[r.case, r.model][1]:,.1f}",
+            f"{costs[r.case, r.model][1] / vi_cost[r.case]:.3f}" if r.case in vi_cost else "-",
         )
         for r in rows
     ]
@@ -188,6 +191,7 @@ def guidance_table(quick: bool = False, progress: bool = True) -> BenchmarkTable
             "time / crocoddyl's",
             "cost, own model",
             "cost of its controls on the VI",
+            "that / VI-DDP's",
         ),
         rows=tuple(cells),
         notes=notes,

@@ -38,6 +38,8 @@ def _run_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--observation-mode", nargs="+", dest="observation_mode", metavar="MODE")
     p.add_argument("--navigation-errors", nargs="+", dest="navigation_errors", metavar="on|off")
     p.add_argument("--wind-speed", nargs="+", dest="wind_speed", metavar="M_PER_S")
+    p.add_argument("--wind-direction", nargs="+", dest="wind_direction", metavar="DEG",
+                   help="the heading the wind blows to, degrees from north to east")
     p.add_argument("--turbulence", nargs="+", metavar="LEVEL")
     p.add_argument("--planner-dt", nargs="+", dest="planner_dt", metavar="S|default")
     p.add_argument("--latency", nargs="+", metavar="off|measured|S")

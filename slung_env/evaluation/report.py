@@ -25,6 +25,7 @@ from slung_env.evaluation.report_figures import (
     compute_histogram,
     dt_study,
     learning_curves,
+    wind_sweep,
 )
 from slung_env.evaluation.store import REPORT, RunDirectory, atomic_write_text, read_json
 from slung_env.evaluation.study import CONDITIONS, parse_study
@@ -135,6 +136,9 @@ def write_report(directory: str | Path, html: bool = True) -> Path:
         if "planner_dt" in varying:
             doc.append(("h3", "VI vs Euler: the dt study"))
             doc.extend(dt_study(block_rows, fig_dir))
+        if "wind_speed" in varying:
+            doc.append(("h3", "The wind sweep"))
+            doc.extend(wind_sweep(block_rows, fig_dir, block.name))
         doc.append(("h3", "Figures"))
         figure_rows = [r for r in block_rows if r["key"] not in unreadable]
         doc.extend(block_figures(run, figure_rows, block.name, varying, fig_dir, budget))

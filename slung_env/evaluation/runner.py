@@ -55,6 +55,7 @@ def make_env(spec: EpisodeSpec) -> SlungLoadEnv:
         spec.maneuver,
         duration=spec.duration,
         wind_speed=spec.wind_speed,
+        wind_direction=float(np.deg2rad(spec.wind_direction)),
         turbulence=spec.turbulence,
         observation_mode=spec.observation_mode,
         navigation_errors=spec.navigation_errors,

@@ -17,7 +17,8 @@ A study file is TOML (or YAML with PyYAML installed)::
     observation_mode = ["camera"]      # the conditions: every list is one axis of the matrix
     navigation_errors = [true, false]
 
-Conditions (`CONDITIONS`): observation_mode, navigation_errors, wind_speed [m/s], turbulence,
+Conditions (`CONDITIONS`): observation_mode, navigation_errors, wind_speed [m/s],
+wind_direction [deg] in [0, 360] (the heading the wind blows to, from north to east), turbulence,
 planner_dt [s] in [0.01, 1] (the knot spacing of controllers whose constructor takes `dt`;
 "default" keeps theirs, and for the others the axis collapses), latency ("off", "measured": the
 controller's own compute time delays its command, or a fixed number of seconds),
@@ -72,6 +73,10 @@ def _wind_speed(field_name: str, value: Any) -> float:
     return number_in(field_name, value, 0.0, 30.0)  # [m/s] E: beyond 30 m/s nobody flies a load
 
 
+def _wind_direction(field_name: str, value: Any) -> float:
+    return number_in(field_name, value, 0.0, 360.0)  # [deg] the heading the wind blows to
+
+
 PLANNER_DT_MIN = 0.01  # [s] 1200 knots over the planners' 12 s horizon
 
 
@@ -105,11 +110,15 @@ CONDITIONS: dict[str, tuple[Any, Any]] = {  # name -> (default, validator)
     "observation_mode": ("camera", choice(OBSERVATION_MODES)),
     "navigation_errors": (True, boolean),
     "wind_speed": (0.0, _wind_speed),
+    "wind_direction": (0.0, _wind_direction),
     "turbulence": ("none", choice(TURBULENCE_LEVELS)),
     "planner_dt": (DEFAULT_DT, _planner_dt),
     "latency": ("off", _latency),
     "randomization": ("off", choice(tuple(RANDOMIZATIONS))),
 }
+
+
+LATER_FIELDS = {"wind_direction": 0.0}  # EpisodeSpec fields added after runs were stored
 
 
 @dataclass(frozen=True)
@@ -129,11 +138,17 @@ class EpisodeSpec:
     camera_scale: int
     controller_options: Mapping[str, Any] = field(default_factory=dict)
     randomization: str = "off"  # a key of RANDOMIZATIONS
+    wind_direction: float = 0.0  # [deg] the heading the wind blows to, from north to east
 
     @property
     def key(self) -> str:
-        """A stable identifier: a hash of the canonical JSON of the spec."""
-        canonical = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        """A stable identifier: a hash of the canonical JSON of the spec (fields added later
+        are left out at their default, so that earlier runs' episodes keep their keys)."""
+        spec = self.to_dict()
+        for name, default in LATER_FIELDS.items():
+            if spec[name] == default:
+                del spec[name]
+        canonical = json.dumps(spec, sort_keys=True, separators=(",", ":"))
         return "ep-" + hashlib.sha1(canonical.encode()).hexdigest()[:16]
 
     def to_dict(self) -> dict[str, Any]:

@@ -64,7 +64,9 @@ def condition_label(cond: Mapping[str, Any]) -> str:
         "navigation errors" if cond["navigation_errors"] else "error-free navigation",
     ]
     if cond["wind_speed"] or cond["turbulence"] != "none":
-        parts.append(f"wind {cond['wind_speed']:g} m/s, {cond['turbulence']} turbulence")
+        direction = cond.get("wind_direction", 0.0)  # rows from before the condition: 0
+        towards = f" towards {direction:g} deg" if cond["wind_speed"] else ""
+        parts.append(f"wind {cond['wind_speed']:g} m/s{towards}, {cond['turbulence']} turbulence")
     if cond["planner_dt"] != DEFAULT_DT:
         parts.append(f"planner dt {cond['planner_dt']:g} s")
     if cond["latency"] != "off":

@@ -11,7 +11,8 @@ dt study, agents' comparison) import their style and figures from here.
 - `summaries`: compute-time histograms (Fig. 23a), the dt study, learning curves, cost bars;
 - `mass_spring`: the paper's Fig. 1 (drawn for `planners.fig1_mass_spring`);
 - `guidance_model`: `slung-dt-study`'s figure (drawn for `planners.dt_study`);
-- `learners`: the learners' comparison and learning curves (drawn for `agents.compare`).
+- `learners`: the learners' comparison and learning curves (drawn for `agents.compare`);
+- `wind`: every controller's error against the wind speed (the report's wind sweep).
 
 Every function draws one figure, writes it (Agg backend) and returns the file's path; none
 keeps state, so a caller can stream traces from disk one at a time. Missing, empty or all-NaN
@@ -29,6 +30,7 @@ from slung_env.evaluation.figures.summaries import (
     plot_dt_study,
     plot_learning_curve,
 )
+from slung_env.evaluation.figures.wind import plot_wind_sweep
 
 __all__ = [
     "DPI",
@@ -43,6 +45,7 @@ __all__ = [
     "plot_maneuver_comparison",
     "plot_mass_spring",
     "plot_model_dt_study",
+    "plot_wind_sweep",
     "pyplot",
     "save_figure",
 ]

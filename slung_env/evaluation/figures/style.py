@@ -19,8 +19,11 @@ _CONTROLLER_COLOURS = {
     "euler-ddp": "#d62728",  # red
     "ppo": "#2ca02c",  # green
     "reference": "#ff7f0e",  # orange: the reference follower (unoptimized, Sec. 7.1)
+    "damping": "#9467bd",  # purple
+    "distilled": "#17becf",  # cyan
+    "acados-nmpc": "#8c564b",  # brown
 }
-_OTHER_COLOURS = ("#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#7f7f7f")
+_OTHER_COLOURS = ("#e377c2", "#bcbd22", "#7f7f7f")
 
 
 def pyplot() -> ModuleType:
@@ -46,9 +49,10 @@ def save_figure(fig, path: Path | str, dpi: int = DPI) -> Path:
 def controller_colour(label: str) -> str:
     """A fixed colour for a controller label: the same in every figure and every call.
 
-    "vi-ddp", "euler-ddp", "ppo" and "reference" (the reference follower) have their own
-    colours; any other label gets one of the remaining colours, chosen from a CRC of the label
-    (deterministic, so it does not depend on which other labels are plotted).
+    The project's controllers ("vi-ddp", "euler-ddp", "ppo", "reference", "damping",
+    "distilled", "acados-nmpc") have their own colours; any other label gets one of the
+    remaining colours, chosen from a CRC of the label (deterministic, so it does not depend on
+    which other labels are plotted).
     """
     key = str(label).strip().lower()
     if key in _CONTROLLER_COLOURS:

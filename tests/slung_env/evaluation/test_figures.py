@@ -64,8 +64,9 @@ def assert_png(path, size_in: tuple[float, float] | None = None) -> None:
 
 
 def test_controller_colour_is_fixed_and_distinct():
-    named = [figures.controller_colour(k) for k in ("vi-ddp", "euler-ddp", "ppo", "reference")]
-    assert len(set(named)) == 4
+    names = ("vi-ddp", "euler-ddp", "ppo", "reference", "damping", "distilled", "acados-nmpc")
+    named = [figures.controller_colour(k) for k in names]
+    assert len(set(named)) == len(names)
     assert figures.controller_colour("VI-DDP") == named[0]
     assert figures.controller_colour("sac") == figures.controller_colour("sac")
     assert figures.controller_colour("sac") not in named

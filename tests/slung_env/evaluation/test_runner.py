@@ -377,3 +377,28 @@ def test_the_evaluation_package_imports_neither_planners_nor_agents():
         "assert not bad, bad\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_the_wind_direction_reaches_the_world_and_the_wind_sweep_the_report(tmp_path):
+    from slung_env.evaluation.report import write_report
+    from slung_env.evaluation.runner import make_env
+    from slung_env.evaluation.study import EpisodeSpec
+
+    study = _study(wind_speed=[0.0, 8.0], wind_direction=[0.0, 90.0], turbulence=["light"])
+    study = parse_study({**study.to_dict(), "duration": 6.0})
+    specs = study.episodes()
+    assert len(specs) == 4  # in calm air the direction still makes an episode: its own gusts
+    towards_east = next(s for s in specs if s.wind_direction == 90.0 and s.wind_speed == 8.0)
+    env = make_env(towards_east)
+    assert env.world_params.wind.direction == pytest.approx(np.pi / 2)  # degrees to radians
+    # an episode at the default direction keeps the key it had before the condition existed
+    old = {k: v for k, v in towards_east.to_dict().items() if k != "wind_direction"}
+    assert EpisodeSpec.from_dict({**old, "wind_direction": 0.0}).key == EpisodeSpec(**old).key
+    run_study(study, tmp_path, backend="serial", progress=False)
+    rows = {(r["wind_speed"], r["wind_direction"]): r for r in RunDirectory(tmp_path).rows()}
+    north, east = rows[8.0, 0.0], rows[8.0, 90.0]
+    assert north["rmse_xy_m"] != east["rmse_xy_m"]
+    report = write_report(tmp_path).read_text()
+    assert "The wind sweep" in report and "wind_sweep.png" in report
+    assert "| reference | hover | 8 | 90 |" in report
+    assert (tmp_path / "report" / "figures" / "block1_wind_sweep.png").is_file()

@@ -1,0 +1,43 @@
+"""The wind sweep that docs/evaluation.md quotes: the robustness study's `wind_sweep` block,
+its way-point rows for VI-DDP, the damping law and the reference follower."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from slung_env.evaluation.runner import run_study
+from slung_env.evaluation.store import RunDirectory
+from slung_env.evaluation.study import load_study, parse_study
+
+# docs/evaluation.md, the way-point: RMS error [ft] at 0, 3, 5, 8 m/s, mean of two directions
+QUOTED = {
+    "vi-ddp": (0.66, 1.57, 3.65, 8.76),
+    "damping": (3.53, 3.78, 4.82, 8.58),
+    "reference": (11.50, 11.10, 10.18, 9.50),
+}
+
+
+@pytest.mark.slow
+def test_the_wind_sweep_as_quoted(tmp_path):
+    (block,) = [b for b in load_study("robustness").to_dict()["block"] if b["name"] == "wind_sweep"]
+    subset = {**block, "controllers": list(QUOTED), "maneuvers": ["waypoint"]}
+    study = parse_study({"name": "wind_sweep", "block": [subset]})
+    run_study(study, tmp_path, backend="serial", progress=False)
+    rows = list(RunDirectory(tmp_path).rows())
+    assert len(rows) == 3 * 4 * 2 and not any(r["failure"] for r in rows)
+    measured = {
+        controller: [
+            np.mean([r["rmse_xy_ft"] for r in rows
+                     if r["controller"] == controller and r["wind_speed"] == speed])
+            for speed in (0.0, 3.0, 5.0, 8.0)
+        ]
+        for controller in QUOTED
+    }  # fmt: skip
+    for controller, quoted in QUOTED.items():
+        # seeded episodes: equal to the printed rounding (0.005 ft)
+        assert [round(m, 2) for m in measured[controller]] == list(quoted), controller
+    # the planner's error grows with the square of the wind, as the drag does (measured
+    # 0.174, 0.146, 0.137 ft per (m/s)^2 at 3, 5, 8 m/s)
+    per_square = np.array(measured["vi-ddp"][1:]) / np.array([3.0, 5.0, 8.0]) ** 2
+    assert per_square.max() / per_square.min() < 1.3
