@@ -99,7 +99,6 @@ class AcadosGuidance(RecedingHorizonGuidance):
         self.key = SolverKey(integrator, self.knots, self.dt, self.alpha, solver,
                              self.max_iterations)  # fmt: skip
         self._ocp = None  # the compiled solver, made at the first reset
-        self._xs: np.ndarray | None = None  # the last good plan's states, the warm start
 
     @classmethod
     def missing_requirement(cls) -> str:
@@ -111,14 +110,13 @@ class AcadosGuidance(RecedingHorizonGuidance):
         if self._ocp is None:
             self._ocp = GuidanceOCP(self.key)
         self._ocp.configure(self.system, self.weights)
-        self._xs = None
 
     def _solve(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[Plan, SolveReport]:
         ocp, n, trim = self._ocp, self.knots, self.system.trim_force
         x0 = ocp.initial_state(q, v)
-        if self.plan is not None and self._xs is not None:
+        if self.plan is not None:  # the last good plan, shifted to t
             us = self.plan.shifted_controls(t, trim)
-            xs = _shifted(self._xs, self.plan, t)
+            xs = self.plan.shifted_states(t)
             xs[0] = x0
         else:
             us, xs = np.tile(trim, (n, 1)), np.tile(x0, (n + 1, 1))
@@ -139,18 +137,8 @@ class AcadosGuidance(RecedingHorizonGuidance):
             message=message,
             diagnostics={"acados_status": status},
         )
-        if success:
-            self._xs = solution.xs
         return plan, report
 
     def describe(self) -> dict[str, Any]:
         return {"integrator": self.integrator, "solver": self.solver, "knots": self.knots,
                 "dt": self.dt, "max_iterations": self.max_iterations}  # fmt: skip
-
-
-def _shifted(xs: np.ndarray, plan: Plan, t: float) -> np.ndarray:
-    """The states of `plan` at knots t + k dt (the knot at or before each), the last past its
-    end: the warm start that matches `Plan.shifted_controls`."""
-    n = plan.horizon
-    idx = np.floor((t - plan.t0) / plan.dt + 1e-9).astype(int) + np.arange(n + 1)
-    return xs[np.clip(idx, 0, n)].copy()

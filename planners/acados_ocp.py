@@ -251,28 +251,33 @@ def create_solver(key: SolverKey):
 # -- state conversions ----------------------------------------------------------------------
 
 
+def _cable_direction(theta, phi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """s, ds/dtheta, ds/dphi : (..., 3) of the cable direction s (the casadi model's)."""
+    ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
+    s = np.stack([st * cp, sp, ct * cp], axis=-1)
+    ds_theta = np.stack([ct * cp, np.zeros_like(ct), -st * cp], axis=-1)
+    ds_phi = np.stack([-st * sp, cp, -ct * sp], axis=-1)
+    return s, ds_theta, ds_phi
+
+
 def minimal_state(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """x : (10,) minimal coordinates of a configuration q (6,) on the cable and its
     velocity v (6,) tangent to it (as `SlungLoadPointMass.project` returns them)."""
     d = q[3:] - q[:3]
-    n = d / np.linalg.norm(d)
+    length = np.linalg.norm(d)
+    n = d / length
     phi = float(np.arcsin(np.clip(n[1], -1.0, 1.0)))
     theta = float(np.arctan2(n[0], n[2]))
-    ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
-    length = np.linalg.norm(d)
-    # ds/d(theta, phi) times the length: the load's velocity relative to the vehicle
-    basis = length * np.array([[ct * cp, -st * sp], [0.0, cp], [-st * cp, -ct * sp]])
+    _, ds_theta, ds_phi = _cable_direction(theta, phi)
+    # the load's velocity relative to the vehicle is length (ds/dtheta, ds/dphi) . rates
+    basis = length * np.stack([ds_theta, ds_phi], axis=1)
     rates, *_ = np.linalg.lstsq(basis, v[3:] - v[:3], rcond=None)
     return np.concatenate([q[:3], [theta, phi], v[:3], rates])
 
 
 def cartesian(xs: np.ndarray, cable_length: float) -> tuple[np.ndarray, np.ndarray]:
     """Configurations (K, 6) and velocities (K, 6) of minimal states xs : (K, 10)."""
-    theta, phi = xs[:, 3], xs[:, 4]
-    ct, st, cp, sp = np.cos(theta), np.sin(theta), np.cos(phi), np.sin(phi)
-    s = np.stack([st * cp, sp, ct * cp], axis=1)
-    ds_theta = np.stack([ct * cp, np.zeros_like(ct), -st * cp], axis=1)
-    ds_phi = np.stack([-st * sp, cp, -ct * sp], axis=1)
+    s, ds_theta, ds_phi = _cable_direction(xs[:, 3], xs[:, 4])
     relative = cable_length * (ds_theta * xs[:, 8:9] + ds_phi * xs[:, 9:10])
     q = np.hstack([xs[:, :3], xs[:, :3] + cable_length * s])
     v = np.hstack([xs[:, 5:8], xs[:, 5:8] + relative])

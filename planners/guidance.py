@@ -102,14 +102,24 @@ class Plan:
             return x1 + v1 * (t - self.t0 - self.horizon * self.dt), v1, np.zeros(3)
         return x0 + frac * (x1 - x0), v0 + frac * (v1 - v0), (v1 - v0) / self.dt
 
+    def _knots_from(self, t: float, count: int) -> np.ndarray:
+        """(count,) indices of this plan's knots at or before t + k dt, k = 0 .. count - 1."""
+        return np.floor((t - self.t0) / self.dt + 1e-9).astype(int) + np.arange(count)
+
     def shifted_controls(self, t: float, trim: np.ndarray) -> np.ndarray:
         """The controls at knots t + k dt from this plan (zero-order hold), trim past its end."""
         n = self.horizon
-        idx = np.floor((t - self.t0) / self.dt + 1e-9).astype(int) + np.arange(n)
+        idx = self._knots_from(t, n)
         us = np.tile(trim, (n, 1))
         inside = (idx >= 0) & (idx < n)
         us[inside] = self.us[idx[inside]]
         return us
+
+    def shifted_states(self, t: float) -> np.ndarray:
+        """The states at knots t + k dt (N+1 of them) from this plan, its last past its end:
+        the state warm start that matches `shifted_controls`."""
+        n = self.horizon
+        return self.xs[np.clip(self._knots_from(t, n + 1), 0, n)].copy()
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,13 @@ from slung_env._validation import gray_level, positive, vector3
 __all__ = ["BrightLine", "BrightPatch", "Distractor", "Glint"]
 
 
+def _check_disk(disk: BrightPatch | Glint) -> None:
+    """Validate a disk distractor in place: its centre as a float triple, radius, gray."""
+    object.__setattr__(disk, "centre_ned", tuple(vector3("centre_ned", disk.centre_ned).tolist()))
+    positive("radius", disk.radius)
+    gray_level("gray", disk.gray)
+
+
 @dataclass(frozen=True)
 class BrightPatch:
     """A large white disk lying horizontally at centre_ned's altitude (snow, a white roof)."""
@@ -24,11 +31,7 @@ class BrightPatch:
     gray: float = 245.0  # [gray] E: as white as the lid
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "centre_ned", tuple(vector3("centre_ned", self.centre_ned).tolist())
-        )
-        positive("radius", self.radius)
-        gray_level("gray", self.gray)
+        _check_disk(self)
 
 
 @dataclass(frozen=True)
@@ -40,11 +43,7 @@ class Glint:
     gray: float = 255.0  # [gray] E: saturated
 
     def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "centre_ned", tuple(vector3("centre_ned", self.centre_ned).tolist())
-        )
-        positive("radius", self.radius)
-        gray_level("gray", self.gray)
+        _check_disk(self)
 
 
 @dataclass(frozen=True)

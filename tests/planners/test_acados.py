@@ -85,8 +85,9 @@ def test_with_the_vi_as_dynamics_acados_and_vi_ddp_meet_at_the_same_optimum():
     assert sol.cost == pytest.approx(ddp.cost, rel=1e-9)
     # acados' cost is eq. 67 itself (the stage terms scaled by dt, W = 2 diag(w))
     assert cost.total(sol.xs, sol.us) == pytest.approx(sol.cost, rel=1e-12)
-    np.testing.assert_allclose(sol.us, ddp.us, atol=1e-3)  # [N]
-    np.testing.assert_allclose(sol.xs, ddp.xs, atol=1e-3)
+    # [N]: 3x the measured 6e-5, for the two solvers' different paths to the same optimum
+    np.testing.assert_allclose(sol.us, ddp.us, atol=2e-4)
+    np.testing.assert_allclose(sol.xs, ddp.xs, atol=2e-4)
 
 
 @needs_acados
@@ -134,7 +135,9 @@ def test_acados_nmpc_flies_the_hover_like_vi_ddp_in_closed_loop():
         _, rewards, _ = run_controller(env, controller, seed=0, latency="off")
         assert controller.diagnostics["plan_ok"], controller.diagnostics
         costs[name] = -sum(rewards)
-    assert costs["acados-nmpc"] == pytest.approx(costs["vi-ddp"], rel=0.01)
+    # docs/guidance.md's figures, deterministic in the true state: to their printed rounding
+    assert costs["acados-nmpc"] == pytest.approx(2746.9, abs=0.05)
+    assert costs["vi-ddp"] == pytest.approx(2744.3, abs=0.05)
 
 
 @needs_acados

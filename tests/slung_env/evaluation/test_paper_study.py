@@ -54,17 +54,19 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
     assert dt["euler-ddp"][-1] > 1.5 * dt["euler-ddp"][0]
     assert all(v < e for v, e in zip(dt["vi-ddp"], dt["euler-ddp"], strict=True))
     if acados_available():
-        # docs/guidance.md: acados' RTI flies VI-DDP's plans (measured within 0.1% on every
-        # maneuver; 1% is the seeds' noise on a difference of solvers) and RK4 keeps its
-        # accuracy as dt grows, as the VI does
-        for maneuver in ("hover", "waypoint", "circle"):
+        # README and docs/guidance.md: acados' RTI flies VI-DDP's plans, cost 2,974 / 679 / 540
+        # (the seeded episodes are deterministic: to the printed rounding), within 0.1% of
+        # VI-DDP's on every maneuver (measured 0.07% at most)
+        quoted = {"hover": 2974, "waypoint": 679, "circle": 540}
+        for maneuver, cost in quoted.items():
             vi = metric("cost", controller="vi-ddp", maneuver=maneuver, **camera)
             nmpc = metric("cost", controller="acados-nmpc", maneuver=maneuver, **camera)
-            assert nmpc == pytest.approx(vi, rel=0.01), maneuver
+            assert round(nmpc) == cost and nmpc == pytest.approx(vi, rel=1e-3), maneuver
+        # the dt study row: RK4 keeps its accuracy as dt grows, as the VI does
         rk4 = [metric("rmse_xy_ft", controller="acados-nmpc", planner_dt=d)
                for d in (0.05, 0.1, 0.2, 0.3)]  # fmt: skip
-        assert rk4[-1] < 1.2 * rk4[0] and all(r < e for r, e in zip(rk4, dt["euler-ddp"],
-                                                                      strict=True))  # fmt: skip
+        assert [round(r, 3) for r in rk4] == [0.477, 0.483, 0.495, 0.508]
+        assert all(r < e for r, e in zip(rk4, dt["euler-ddp"], strict=True))
     report = open("results/report/report.md").read()
     assert "VI vs Euler: the dt study" in report and "learning_curve_ppo.png" in report
     # run again: the study is done, nothing reruns
