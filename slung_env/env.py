@@ -34,6 +34,7 @@ from slung_env.sensing.camera_sensor import CameraSensor
 from slung_env.sensing.navigation import NavigationErrorParams
 from slung_env.sensing.pipeline import LoadSensing, SensedState, SensingParams
 from slung_env.sim.cable import CABLE_LENGTH_RANGE
+from slung_env.sim.lumped_drag import lumped_load_drag
 from slung_env.sim.wind import WindParams
 from slung_env.sim.world import SimulationError, Truth, World, WorldParams, physics_substeps
 
@@ -316,6 +317,7 @@ class SlungLoadEnv(gym.Env):
                 gravity=p.gravity,
                 guidance_period=self.guidance_period,
                 attachment_offset=p.vehicle.hook_offset,
+                load_drag=lumped_load_drag(p.load, p.cable),
             )
             for m in self.maneuvers
         )

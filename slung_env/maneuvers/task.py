@@ -13,6 +13,7 @@ from slung_env._validation import positive, vector3
 from slung_env.maneuvers.equality import ValueEquality
 from slung_env.maneuvers.maneuver import Maneuver
 from slung_env.maneuvers.references import Reference, ReferenceSample
+from slung_env.sim.lumped_drag import LOAD_DRAG
 from slung_env.units import FT, LB
 
 __all__ = ["Task"]
@@ -33,6 +34,9 @@ class Task(ValueEquality):
     guidance_period : float [s], in (0, episode_length]
     attachment_offset : array_like (3,) [m]
         Body-frame (FRD) vector from the vehicle's centre of mass to the cable hook.
+    load_drag : float [kg/m], >= 0
+        c of the bucket's and the line's horizontal drag lumped at the load, F = c |r| r with
+        r the air velocity relative to the load (slung_env.sim.lumped_drag).
     """
 
     reference: Reference  # load reference; Sec. 7
@@ -43,6 +47,7 @@ class Task(ValueEquality):
     gravity: float = 9.80665  # [m/s^2] standard gravity; E: the paper gives none
     guidance_period: float = GUIDANCE_PERIOD  # [s] Sec. 6.1: dt = 0.1 s
     attachment_offset: np.ndarray = (0.0, 0.0, 0.0)  # (3,) [m] body frame; E: hook at the CoM
+    load_drag: float = LOAD_DRAG  # [kg/m] bucket + half the line (sim.lumped_drag); E
 
     def __post_init__(self) -> None:
         if not isinstance(self.reference, Reference):
@@ -56,6 +61,10 @@ class Task(ValueEquality):
                 f"got {self.guidance_period!r}"
             )
         object.__setattr__(self, "guidance_period", period)
+        drag = self.load_drag
+        if not (isinstance(drag, int | float | np.floating) and np.isfinite(drag) and drag >= 0):
+            raise ValueError(f"load_drag: must be a finite number >= 0 [kg/m], got {drag!r}")
+        object.__setattr__(self, "load_drag", float(drag))
         offset = vector3("attachment_offset", self.attachment_offset)
         object.__setattr__(self, "attachment_offset", offset)
 
@@ -68,7 +77,7 @@ class Task(ValueEquality):
         maneuver : Maneuver
         **nominal
             Other Task fields (vehicle_mass, load_mass, cable_length, gravity,
-            guidance_period, attachment_offset).
+            guidance_period, attachment_offset, load_drag).
         """
         if not isinstance(maneuver, Maneuver):
             raise ValueError(f"maneuver: expected a Maneuver, got {type(maneuver)}")
