@@ -12,6 +12,7 @@ The environment's observation is a dict; these are the entries every controller 
 | `vehicle_attitude` | (4,) | - | unit quaternion body (FRD) -> NED, scalar first |
 | `load_position` | (3,) | m | load estimate, NED |
 | `load_velocity` | (3,) | m/s | load estimate, NED |
+| `wind_estimate` | (3,) | m/s | estimated air velocity at the load, NED; horizontal (z = 0) |
 
 The action is the vehicle trajectory command that the flight controller tracks (Fig. 7):
 `[position (3), velocity (3), acceleration (3)]` of the vehicle's centre of mass, NED, SI,
@@ -30,6 +31,7 @@ VEHICLE_ACCELERATION = "vehicle_acceleration"
 VEHICLE_ATTITUDE = "vehicle_attitude"
 LOAD_POSITION = "load_position"
 LOAD_VELOCITY = "load_velocity"
+WIND_ESTIMATE = "wind_estimate"
 
 ACTION_SIZE = 9  # commanded position, velocity, acceleration of the vehicle
 
