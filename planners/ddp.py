@@ -17,6 +17,10 @@ Generic over any discrete model with `nx`, `nu`, `rollout(x0, us)` and
    with J(U_p) <= J(U) + kappa beta^j D; after `max_line_search` failures keep the nominal and
    end the cycle (Sec. 6.1).
 
+With `control_bounds` the controls are boxed inside the solver (box-DDP, Tassa, Mansard and
+Todorov 2014): step 3 solves each knot's box-constrained QP and keeps feedback on the free
+entries only, and step 5 projects the tried controls onto the box.
+
 Notes on the paper's text: eqs. 55-57 write Q_u Q_u^-1 Q_u where Q_uu^-1 is meant; Algorithm 2
 writes kappa beta where the Armijo rule has kappa beta^j; its stop test "D < 1e-6" is read as
 |D| < 1e-6 (D is negative for a descent direction).
@@ -172,21 +176,58 @@ _PHASES = ("linearize", "cost_derivatives", "backward_pass", "line_search")
 
 
 class DDP:
-    """DDP solver for one (model, cost) problem.
+    """DDP solver for one (model, cost) problem, optionally with the controls boxed.
 
     Parameters
     ----------
     model : DiscreteModel
     cost : TrajectoryCost
     settings : DDPSettings
+    control_bounds : (lower, upper), optional
+        Box on the controls, lower <= u_k <= upper, each (nu,) or (N, nu) (per knot);
+        -inf / inf leave an entry free. Handled inside the solver as box-DDP (Tassa, Mansard
+        and Todorov 2014): the backward pass solves each knot's box QP (`box_qp`) and keeps
+        feedback only on the entries not held at a bound, the forward pass projects the
+        controls onto the box, and the initial controls are projected first. Needs the
+        open-loop line search.
     """
 
-    def __init__(self, model: DiscreteModel, cost: TrajectoryCost, settings: DDPSettings) -> None:
+    def __init__(
+        self,
+        model: DiscreteModel,
+        cost: TrajectoryCost,
+        settings: DDPSettings,
+        control_bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         if not isinstance(settings, DDPSettings):
             raise ValueError(f"settings: expected DDPSettings, got {type(settings).__name__}")
         self.model = model
         self.cost = cost
         self.settings = settings
+        self.control_bounds = None
+        if control_bounds is not None:
+            if settings.line_search != "open_loop":
+                raise ValueError(
+                    "control_bounds: box-DDP needs settings.line_search = 'open_loop', got "
+                    f"{settings.line_search!r}"
+                )
+            self.control_bounds = tuple(
+                _bound(name, b, model.nu)
+                for name, b in zip(("lower", "upper"), control_bounds, strict=True)
+            )
+            try:
+                lower, upper = np.broadcast_arrays(*self.control_bounds)
+            except ValueError:
+                raise ValueError(
+                    f"control_bounds: lower {self.control_bounds[0].shape} and upper "
+                    f"{self.control_bounds[1].shape} do not broadcast"
+                ) from None
+            if np.any(lower > upper):
+                i = np.flatnonzero((lower > upper).ravel())[0]
+                raise ValueError(
+                    f"control_bounds: lower must be <= upper, entry {i}: "
+                    f"{lower.ravel()[i]} > {upper.ravel()[i]}"
+                )
 
     def solve(self, x0, us_init, xs_init=None) -> DDPResult:
         """Run up to `settings.max_iterations` iterations from the nominal controls us_init.
@@ -201,6 +242,17 @@ class DDP:
             raise ValueError(f"us_init: expected shape (N, {model.nu}), got {us.shape}")
         us = as_array("us_init", us, us.shape)
         n = us.shape[0]
+        if self.control_bounds is not None:
+            lower, upper = (np.broadcast_to(b, us.shape) for b in self.control_bounds)
+            if lower.shape != (n, model.nu) or upper.shape != (n, model.nu):
+                raise ValueError(f"control_bounds: per-knot bounds must be ({n}, {model.nu})")
+            self._box = box = (np.ascontiguousarray(lower), np.ascontiguousarray(upper))
+            projected = np.clip(us, *box)
+            if xs_init is not None and not np.array_equal(projected, us):
+                xs_init = None  # the given rollout is of controls outside the box
+            us = projected
+        else:
+            box = (np.full(us.shape, -np.inf), np.full(us.shape, np.inf))
         clock = dict.fromkeys(("rollout", *_PHASES), 0.0)
         t0 = time.perf_counter()
         if xs_init is None:
@@ -228,14 +280,14 @@ class DDP:
             d = self.cost.derivatives(xs, us)
             t2 = time.perf_counter()
             clock["cost_derivatives"] += t2 - t1
-            k, K, dV1, dV2, mu = self._backward_pass(As, Bs, d, mu)
+            k, K, dV1, dV2, mu = self._backward_pass(As, Bs, d, mu, us)
             t3 = time.perf_counter()
             clock["backward_pass"] += t3 - t2
             if k is None:
                 result.stop_reason = "backward_pass_failed"
                 break
             result.k, result.K = k, K
-            _, dus, first_order = _expected_improvement(As, Bs, k, K, d.lx, d.lu)
+            _, dus, first_order = _expected_improvement(As, Bs, k, K, d.lx, d.lu, us, *box)
             result.iterations += 1
             if -first_order < s.min_expected_decrease:
                 result.stop_reason = "expected_decrease"
@@ -269,7 +321,7 @@ class DDP:
 
     # -- phases -----------------------------------------------------------------------------
 
-    def _backward_pass(self, As, Bs, d: CostDerivatives, mu: float):
+    def _backward_pass(self, As, Bs, d: CostDerivatives, mu: float, us: np.ndarray):
         """Backward pass, raising mu until Q_uu + mu I is positive definite at every knot.
 
         Returns (k, K, dV1, dV2, mu) with dV1 = sum k.Q_u, dV2 = 1/2 sum k.Q_uu k (the
@@ -277,10 +329,16 @@ class DDP:
         """
         s = self.settings
         n, nu, nx = Bs.shape[0], Bs.shape[2], Bs.shape[1]
-        k = np.empty((n, nu))
+        k = np.zeros((n, nu))
         K = np.empty((n, nu, nx))
         while True:
-            status, dV1, dV2 = _backward_pass(As, Bs, d.lx, d.lu, d.lxx, d.luu, d.lux, mu, k, K)
+            if self.control_bounds is None:
+                status, dV1, dV2 = _backward_pass(As, Bs, d.lx, d.lu, d.lxx, d.luu, d.lux, mu, k, K)
+            else:
+                k[:] = 0.0  # the box QPs start from no step
+                status, dV1, dV2 = _backward_pass_box(
+                    As, Bs, d.lx, d.lu, d.lxx, d.luu, d.lux, mu, us, *self._box, k, K
+                )
             if status == 0:
                 return k, K, dV1, dV2, mu
             mu = max(s.regularization_min, mu * s.regularization_factor)
@@ -295,6 +353,8 @@ class DDP:
             try:
                 if s.line_search == "open_loop":
                     us_try = us + step * dus
+                    if self.control_bounds is not None:
+                        us_try = np.clip(us_try, *self._box)
                     xs_try = model.rollout(x0, us_try)
                 else:
                     xs_try, us_try = model.rollout_feedback(x0, xs, us, step * k, K)
@@ -307,7 +367,155 @@ class DDP:
         return 0.0, s.max_line_search, None, None, cost
 
 
+def _bound(name: str, value, nu: int) -> np.ndarray:
+    """A control bound as a float array (nu,) or (N, nu); NaN refused, +-inf allowed."""
+    b = np.asarray(value, dtype=np.float64)
+    if b.ndim not in (1, 2) or b.shape[-1] != nu:
+        raise ValueError(
+            f"control_bounds: {name} must have shape ({nu},) or (N, {nu}), got {b.shape}"
+        )
+    if np.any(np.isnan(b)):
+        raise ValueError(f"control_bounds: {name} has NaN entries")
+    return b
+
+
 # -- compiled passes (generic in nx, nu) ------------------------------------------------------
+
+
+@njit(cache=True, fastmath=True)
+def _q_expansion(A, B, Vx, Vxx, lx, lu, lxx, luu, lux, VA, VB, Qx, Qu, Qxx, Quu, Qux):
+    """Eq. 51 at one knot: the Q-function's expansion from the next value function (Vx, Vxx)
+    and the knot's cost terms; writes Qx, Qu, Qxx, Quu, Qux (VA, VB are scratch)."""
+    nx, nu = B.shape[0], B.shape[1]
+    # V_xx A and V_xx B (row-major inner loops, so they vectorize)
+    for i in range(nx):
+        for j in range(nx):
+            VA[i, j] = 0.0
+        for j in range(nu):
+            VB[i, j] = 0.0
+        for m in range(nx):
+            vim = Vxx[i, m]
+            for j in range(nx):
+                VA[i, j] += vim * A[m, j]
+            for j in range(nu):
+                VB[i, j] += vim * B[m, j]
+    for i in range(nx):
+        Qx[i] = lx[i]
+        for j in range(nx):
+            Qxx[i, j] = lxx[i, j]
+    for i in range(nu):
+        Qu[i] = lu[i]
+        for j in range(nu):
+            Quu[i, j] = luu[i, j]
+        for j in range(nx):
+            Qux[i, j] = lux[i, j]
+    for m in range(nx):
+        vxm = Vx[m]
+        for i in range(nx):
+            ami = A[m, i]
+            Qx[i] += ami * vxm
+            for j in range(nx):
+                Qxx[i, j] += ami * VA[m, j]
+        for i in range(nu):
+            bmi = B[m, i]
+            Qu[i] += bmi * vxm
+            for j in range(nu):
+                Quu[i, j] += bmi * VB[m, j]
+            for j in range(nx):
+                Qux[i, j] += bmi * VA[m, j]
+
+
+@njit(cache=True, fastmath=True)
+def _value_update(Qx, Qu, Qxx, Quu, Qux, kt, Kt, Vx, Vxx, W):
+    """The value recursion, exact for any gains (k, K) (the regularized or the box-clamped
+    ones): Vx = Qx + K'Quu k + K'Qu + Qux'k; Vxx = Qxx + K'Quu K + K'Qux + Qux'K, symmetrized.
+    Returns the knot's (k.Q_u, 1/2 k.Q_uu k). W (nu, nx) is scratch."""
+    nx, nu = Qx.shape[0], Qu.shape[0]
+    dv1 = 0.0
+    dv2 = 0.0
+    for i in range(nu):
+        dv1 += kt[i] * Qu[i]
+        for j in range(nu):
+            dv2 += 0.5 * kt[i] * Quu[i, j] * kt[j]
+    for i in range(nx):
+        acc = Qx[i]
+        for a in range(nu):
+            quu_k = 0.0
+            for b in range(nu):
+                quu_k += Quu[a, b] * kt[b]
+            acc += Kt[a, i] * (quu_k + Qu[a]) + Qux[a, i] * kt[a]
+        Vx[i] = acc
+    # W = Quu K + Qux (nu, nx); Vxx = Qxx + K' W + Qux' K
+    for a in range(nu):
+        for j in range(nx):
+            acc = Qux[a, j]
+            for b in range(nu):
+                acc += Quu[a, b] * Kt[b, j]
+            W[a, j] = acc
+    for i in range(nx):
+        for j in range(nx):
+            Vxx[i, j] = Qxx[i, j]
+    for a in range(nu):
+        for i in range(nx):
+            kai = Kt[a, i]
+            qai = Qux[a, i]
+            for j in range(nx):
+                Vxx[i, j] += kai * W[a, j] + qai * Kt[a, j]
+    for i in range(nx):
+        for j in range(i + 1, nx):
+            sym = 0.5 * (Vxx[i, j] + Vxx[j, i])
+            Vxx[i, j] = sym
+            Vxx[j, i] = sym
+    return dv1, dv2
+
+
+@njit(cache=True, fastmath=True)
+def _cholesky(H, mu, free, L):
+    """L (nu, nu) <- the Cholesky factor of sym(H) + mu I restricted to the rows and columns
+    with free[i] (the others untouched). False if that block is not positive definite."""
+    nu = H.shape[0]
+    for i in range(nu):
+        if not free[i]:
+            continue
+        for j in range(i + 1):
+            if not free[j]:
+                continue
+            acc = 0.5 * (H[i, j] + H[j, i]) + (mu if i == j else 0.0)
+            for m in range(j):
+                if free[m]:
+                    acc -= L[i, m] * L[j, m]
+            if i == j:
+                if not (acc > 0.0):
+                    return False
+                L[i, i] = np.sqrt(acc)
+            else:
+                L[i, j] = acc / L[j, j]
+    return True
+
+
+@njit(cache=True, fastmath=True)
+def _cholesky_solve(L, free, b, out):
+    """out <- -(L L')^-1 b on the free entries (0 on the others); b, out (nu,)."""
+    nu = L.shape[0]
+    for i in range(nu):
+        if not free[i]:
+            out[i] = 0.0
+            continue
+        acc = b[i]
+        for m in range(i):
+            if free[m]:
+                acc -= L[i, m] * out[m]
+        out[i] = acc / L[i, i]
+    for i in range(nu - 1, -1, -1):
+        if not free[i]:
+            continue
+        acc = out[i]
+        for m in range(i + 1, nu):
+            if free[m]:
+                acc -= L[m, i] * out[m]
+        out[i] = acc / L[i, i]
+    for i in range(nu):
+        out[i] = -out[i]
 
 
 @njit(cache=True, fastmath=True)
@@ -328,129 +536,160 @@ def _backward_pass(As, Bs, lx, lu, lxx, luu, lux, mu, k_out, K_out):
     VB = np.empty((nx, nu))
     L = np.empty((nu, nu))
     W = np.empty((nu, nx))
+    free = np.ones(nu, dtype=np.bool_)
+    column = np.empty(nu)
+    solved = np.empty(nu)
     dV1 = 0.0
     dV2 = 0.0
     for t in range(n - 1, -1, -1):
-        A = As[t]
-        B = Bs[t]
-        # V_xx A and V_xx B (row-major inner loops, so they vectorize)
-        for i in range(nx):
-            for j in range(nx):
-                VA[i, j] = 0.0
-            for j in range(nu):
-                VB[i, j] = 0.0
-            for m in range(nx):
-                vim = Vxx[i, m]
-                for j in range(nx):
-                    VA[i, j] += vim * A[m, j]
-                for j in range(nu):
-                    VB[i, j] += vim * B[m, j]
-        # Q expansion (eq. 51)
-        for i in range(nx):
-            Qx[i] = lx[t, i]
-            for j in range(nx):
-                Qxx[i, j] = lxx[t, i, j]
-        for i in range(nu):
-            Qu[i] = lu[t, i]
-            for j in range(nu):
-                Quu[i, j] = luu[t, i, j]
-            for j in range(nx):
-                Qux[i, j] = lux[t, i, j]
-        for m in range(nx):
-            vxm = Vx[m]
-            for i in range(nx):
-                ami = A[m, i]
-                Qx[i] += ami * vxm
-                for j in range(nx):
-                    Qxx[i, j] += ami * VA[m, j]
+        _q_expansion(As[t], Bs[t], Vx, Vxx, lx[t], lu[t], lxx[t], luu[t], lux[t], VA, VB,
+                     Qx, Qu, Qxx, Quu, Qux)  # fmt: skip
+        if not _cholesky(Quu, mu, free, L):
+            return 1 + t, 0.0, 0.0
+        # k = -(Q_uu + mu I)^-1 Q_u, K = -(Q_uu + mu I)^-1 Q_ux by triangular solves
+        _cholesky_solve(L, free, Qu, k_out[t])
+        for c in range(nx):
             for i in range(nu):
-                bmi = B[m, i]
-                Qu[i] += bmi * vxm
-                for j in range(nu):
-                    Quu[i, j] += bmi * VB[m, j]
-                for j in range(nx):
-                    Qux[i, j] += bmi * VA[m, j]
-        # Cholesky of Q_uu + mu I
-        for i in range(nu):
-            for j in range(i + 1):
-                acc = 0.5 * (Quu[i, j] + Quu[j, i]) + (mu if i == j else 0.0)
-                for m in range(j):
-                    acc -= L[i, m] * L[j, m]
-                if i == j:
-                    if not (acc > 0.0):
-                        return 1 + t, 0.0, 0.0
-                    L[i, i] = np.sqrt(acc)
-                else:
-                    L[i, j] = acc / L[j, j]
-        # k = -(Q_uu + mu I)^-1 Q_u, K = -(Q_uu + mu I)^-1 Q_ux by two triangular solves
-        for c in range(nx + 1):
+                column[i] = Qux[i, c]
+            _cholesky_solve(L, free, column, solved)
             for i in range(nu):
-                acc = Qu[i] if c == nx else Qux[i, c]
-                for m in range(i):
-                    acc -= L[i, m] * (k_out[t, m] if c == nx else K_out[t, m, c])
-                if c == nx:
-                    k_out[t, i] = acc / L[i, i]
-                else:
-                    K_out[t, i, c] = acc / L[i, i]
-            for i in range(nu - 1, -1, -1):
-                if c == nx:
-                    acc = k_out[t, i]
-                    for m in range(i + 1, nu):
-                        acc -= L[m, i] * k_out[t, m]
-                    k_out[t, i] = acc / L[i, i]
-                else:
-                    acc = K_out[t, i, c]
-                    for m in range(i + 1, nu):
-                        acc -= L[m, i] * K_out[t, m, c]
-                    K_out[t, i, c] = acc / L[i, i]
-        for i in range(nu):
-            k_out[t, i] = -k_out[t, i]
-            for c in range(nx):
-                K_out[t, i, c] = -K_out[t, i, c]
-        kt = k_out[t]
-        Kt = K_out[t]
-        # expected change at unit step: k.Q_u + 1/2 k.Q_uu k
-        for i in range(nu):
-            dV1 += kt[i] * Qu[i]
-            for j in range(nu):
-                dV2 += 0.5 * kt[i] * Quu[i, j] * kt[j]
-        # value recursion, exact for the regularized gains:
-        # Vx = Qx + K'Quu k + K'Qu + Qux'k ; Vxx = Qxx + K'Quu K + K'Qux + Qux'K
-        for i in range(nx):
-            acc = Qx[i]
-            for a in range(nu):
-                quu_k = 0.0
-                for b in range(nu):
-                    quu_k += Quu[a, b] * kt[b]
-                acc += Kt[a, i] * (quu_k + Qu[a]) + Qux[a, i] * kt[a]
-            Vx[i] = acc
-        # W = Quu K + Qux (nu, nx); Vxx = Qxx + K' W + Qux' K, symmetrized
-        for a in range(nu):
-            for j in range(nx):
-                acc = Qux[a, j]
-                for b in range(nu):
-                    acc += Quu[a, b] * Kt[b, j]
-                W[a, j] = acc
-        for i in range(nx):
-            for j in range(nx):
-                Vxx[i, j] = Qxx[i, j]
-        for a in range(nu):
-            for i in range(nx):
-                kai = Kt[a, i]
-                qai = Qux[a, i]
-                for j in range(nx):
-                    Vxx[i, j] += kai * W[a, j] + qai * Kt[a, j]
-        for i in range(nx):
-            for j in range(i + 1, nx):
-                sym = 0.5 * (Vxx[i, j] + Vxx[j, i])
-                Vxx[i, j] = sym
-                Vxx[j, i] = sym
+                K_out[t, i, c] = solved[i]
+        dv1, dv2 = _value_update(Qx, Qu, Qxx, Quu, Qux, k_out[t], K_out[t], Vx, Vxx, W)
+        dV1 += dv1
+        dV2 += dv2
     return 0, dV1, dV2
 
 
 @njit(cache=True, fastmath=True)
-def _expected_improvement(As, Bs, k, K, lx, lu):
-    """Eqs. 52-53: dx_{t+1} = A dx_t + B du_t, du_t = k_t + K_t dx_t, dx_0 = 0.
+def box_qp(H, g, lower, upper, x, free, L, mu=0.0, max_iter=100):
+    """min 1/2 x'(H + mu I)x + g'x subject to lower <= x <= upper, by projected Newton
+    (Tassa, Mansard and Todorov 2014, Algorithm 3). H (n, n) symmetric positive definite
+    (with mu) on every face; x (n,) is the start on entry and the solution on exit; writes
+    free (n,) (the dimensions not held at a bound) and L, the Cholesky factor of (H + mu I)
+    on them. Returns 0 on convergence, 1 if a free block is not positive definite, 2 if
+    max_iter is reached (x is then feasible and the best found)."""
+    n = g.shape[0]
+    grad = np.empty(n)
+    step_dir = np.empty(n)
+    trial = np.empty(n)
+    rhs = np.empty(n)
+    for i in range(n):
+        x[i] = min(max(x[i], lower[i]), upper[i])
+    value = _qp_value(H, g, x, mu)
+    moved = np.inf
+    for _ in range(max_iter):
+        # the free set and its factor belong to the current x: every exit below is here
+        for i in range(n):
+            acc = g[i] + mu * x[i]
+            for j in range(n):
+                acc += H[i, j] * x[j]
+            grad[i] = acc
+        any_free = False
+        for i in range(n):
+            held = (x[i] <= lower[i] and grad[i] > 0.0) or (x[i] >= upper[i] and grad[i] < 0.0)
+            free[i] = not held
+            any_free = any_free or free[i]
+        if not any_free:
+            return 0
+        if not _cholesky(H, mu, free, L):
+            return 1
+        # the Newton step to the minimizer on the current face: solve H_ff dx_f = -grad_f
+        gnorm = 0.0
+        scale = 1.0
+        for i in range(n):
+            rhs[i] = grad[i] if free[i] else 0.0
+            if free[i]:
+                gnorm = max(gnorm, abs(grad[i]))
+            scale = max(scale, abs(g[i]))
+        if gnorm <= 1e-13 * scale or moved <= 1e-15 * scale:
+            return 0
+        _cholesky_solve(L, free, rhs, step_dir)
+        # projected Armijo search along the step
+        slope = 0.0
+        for i in range(n):
+            slope += grad[i] * step_dir[i]
+        step = 1.0
+        accepted = False
+        while step > 1e-20:
+            for i in range(n):
+                trial[i] = min(max(x[i] + step * step_dir[i], lower[i]), upper[i])
+            trial_value = _qp_value(H, g, trial, mu)
+            if trial_value <= value + 0.1 * step * slope:
+                accepted = True
+                break
+            step *= 0.6
+        if not accepted:
+            return 0  # no further decrease in floating point: x is the minimizer
+        moved = 0.0
+        for i in range(n):
+            moved = max(moved, abs(trial[i] - x[i]))
+            x[i] = trial[i]
+        value = trial_value
+    return 2
+
+
+@njit(cache=True, fastmath=True)
+def _qp_value(H, g, x, mu):
+    n = g.shape[0]
+    total = 0.0
+    for i in range(n):
+        hx = mu * x[i]
+        for j in range(n):
+            hx += H[i, j] * x[j]
+        total += x[i] * (0.5 * hx + g[i])
+    return total
+
+
+@njit(cache=True, fastmath=True)
+def _backward_pass_box(As, Bs, lx, lu, lxx, luu, lux, mu, us, lower, upper, k_out, K_out):
+    """The backward pass with the controls boxed, lower <= u <= upper (Tassa et al. 2014):
+    at each knot k solves the box QP of the Q-function for the step (lower - u <= k <=
+    upper - u, warm-started at the previous k) and K is the free rows' -(Q_uu,ff)^-1 Q_ux,f,
+    zero on the rows held at a bound. us, lower, upper (N, nu). Status as `_backward_pass`."""
+    n, nx, nu = Bs.shape[0], Bs.shape[1], Bs.shape[2]
+    Vx = lx[n].copy()
+    Vxx = lxx[n].copy()
+    Qx = np.empty(nx)
+    Qu = np.empty(nu)
+    Qxx = np.empty((nx, nx))
+    Quu = np.empty((nu, nu))
+    Qux = np.empty((nu, nx))
+    VA = np.empty((nx, nx))
+    VB = np.empty((nx, nu))
+    L = np.empty((nu, nu))
+    W = np.empty((nu, nx))
+    free = np.ones(nu, dtype=np.bool_)
+    column = np.empty(nu)
+    solved = np.empty(nu)
+    low = np.empty(nu)
+    high = np.empty(nu)
+    dV1 = 0.0
+    dV2 = 0.0
+    for t in range(n - 1, -1, -1):
+        _q_expansion(As[t], Bs[t], Vx, Vxx, lx[t], lu[t], lxx[t], luu[t], lux[t], VA, VB,
+                     Qx, Qu, Qxx, Quu, Qux)  # fmt: skip
+        for i in range(nu):
+            low[i] = lower[t, i] - us[t, i]
+            high[i] = upper[t, i] - us[t, i]
+        if box_qp(Quu, Qu, low, high, k_out[t], free, L, mu) == 1:
+            return 1 + t, 0.0, 0.0
+        for c in range(nx):
+            for i in range(nu):
+                column[i] = Qux[i, c]
+            _cholesky_solve(L, free, column, solved)
+            for i in range(nu):
+                K_out[t, i, c] = solved[i]
+        dv1, dv2 = _value_update(Qx, Qu, Qxx, Quu, Qux, k_out[t], K_out[t], Vx, Vxx, W)
+        dV1 += dv1
+        dV2 += dv2
+    return 0, dV1, dV2
+
+
+@njit(cache=True, fastmath=True)
+def _expected_improvement(As, Bs, k, K, lx, lu, us, lower, upper):
+    """Eqs. 52-53: dx_{t+1} = A dx_t + B du_t, du_t = k_t + K_t dx_t, dx_0 = 0, with du_t
+    cut so that us_t + du_t stays in [lower_t, upper_t] (N, nu) (+-inf: no box; then the cut
+    is exact identity), so the step is feasible for every step length in [0, 1].
 
     Returns (dxs : (N+1, nx), dus : (N, nu), D) with D = sum (lx.dx + lu.du) + lx_N.dx_N,
     the first-order cost change along the full step (Algorithm 2's Armijo term).
@@ -464,6 +703,8 @@ def _expected_improvement(As, Bs, k, K, lx, lu):
             acc = k[t, i]
             for j in range(nx):
                 acc += K[t, i, j] * dxs[t, j]
+            u = min(max(us[t, i] + acc, lower[t, i]), upper[t, i])
+            acc = u - us[t, i] if (u != us[t, i] + acc) else acc
             dus[t, i] = acc
             D += lu[t, i] * acc
         for i in range(nx):

@@ -60,6 +60,13 @@ class QuadraticCost:
 
 def dense_lqr(model, cost, x0, n):
     """The optimal controls by one dense least-squares solve: x = Phi x0 + Gamma U + offsets."""
+    H, g = condensed_lq(model, cost, x0, n)
+    return np.linalg.solve(H, -g).reshape(n, model.nu)
+
+
+def condensed_lq(model, cost, x0, n):
+    """(H, g): the LQ problem as 1/2 U'HU + g'U in the stacked controls U (the states
+    eliminated by x = Phi x0 + Gamma U + offsets)."""
     nx, nu = model.nx, model.nu
     Phi = np.zeros(((n + 1) * nx, nx))
     Gam = np.zeros(((n + 1) * nx, n * nu))
@@ -85,7 +92,7 @@ def dense_lqr(model, cost, x0, n):
     xa = Phi @ x0 + off
     H = Gam.T @ Qbig @ Gam + Rbig + Nbig @ Gam + Gam.T @ Nbig.T
     g = Gam.T @ (Qbig @ xa + qbig) + Nbig @ xa + np.tile(cost.r, n)
-    return np.linalg.solve(H, -g).reshape(n, nu)
+    return H, g
 
 
 def random_lq_problem(rng, nx=4, nu=2):
