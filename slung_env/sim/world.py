@@ -75,6 +75,8 @@ from slung_env.sim.cable import (
 from slung_env.sim.flight_controller import FC_STATE_SIZE, FlightControllerParams, fc_compute
 from slung_env.sim.load import (
     LOAD_STATE_SIZE,
+    P_AXIAL,
+    P_CROSS,
     LoadParams,
     attachment_point,
     lid_impulse,
@@ -85,8 +87,13 @@ from slung_env.sim.load import (
 )
 from slung_env.sim.rigid_body import quat_to_matrix, rotate_quaternion
 from slung_env.sim.vehicle import (
+    P_AIR_DENSITY,
+    P_DRAG_AREA,
     P_GRAVITY,
     P_HOOK_OFFSET,
+    X_POS,
+    X_QUAT,
+    X_THRUST,
     VehicleParams,
     hook_position,
     hook_velocity,
@@ -548,6 +555,14 @@ def _first_non_finite(xv, px, pv, xl):
     return 0
 
 
+def _quaternion_from_z(axis: np.ndarray) -> np.ndarray:
+    """The unit quaternion (4,) (scalar first) of the smallest rotation taking body z
+    (0, 0, 1) to the unit vector `axis` (3,), NED."""
+    w = 1.0 + axis[2]
+    q = np.array([w, -axis[1], axis[0], 0.0])  # (1 + z.a, z x a)
+    return q / np.linalg.norm(q)
+
+
 def physics_substeps(p: WorldParams) -> int:
     """The physics steps per flight-control period of a World of `p` (module docstring).
 
@@ -653,7 +668,11 @@ class World:
 
     def reset(self, load_position, seed: int | None = None) -> Truth:
         """Hover with the load hanging at rest at `load_position` (3,) NED, line at its
-        static stretch; t = 0."""
+        static stretch; t = 0. In a steady wind the line starts at its static lean
+        (`_steady_line`): the vehicle upwind of the load, each segment along the weight and
+        drag it carries, the bucket along the last segment, and the flight controller's
+        disturbance observer at the line's and the air's steady pull, so an episode in wind
+        starts in the steady state a hover in that wind settles to (the gusts aside)."""
         p = self.params
         cable, g = p.cable, p.gravity
         load_position = np.asarray(load_position, dtype=np.float64)
@@ -662,25 +681,44 @@ class World:
         n = cable.segments
         # static stretch of each segment from the weight hanging below it
         below = self._pload[0] + cable.node_mass * np.arange(n - 1, -1, -1)
-        lengths = cable.segment_length + g * below / self._k
-        attach = load_position - np.array([0.0, 0.0, p.load.attachment_height])
-        hook = attach - np.array([0.0, 0.0, np.sum(lengths)])
-        hook_offset = np.asarray(p.vehicle.hook_offset, dtype=np.float64)
         line_weight = (self._pload[0] + cable.node_mass * (n - 1) + 0.5 * cable.node_mass) * g
-        self._xv = hover_state(hook - hook_offset, self._pveh, extra_weight=line_weight)
-        self._px = np.zeros((n + 1, 3))
-        self._px[:, :] = hook
-        self._px[1:, 2] += np.cumsum(lengths)
-        self._pv = np.zeros((n + 1, 3))
+        hook_offset = np.asarray(p.vehicle.hook_offset, dtype=np.float64)
         self._xl = np.zeros(LOAD_STATE_SIZE)
         self._xl[:3] = load_position
         self._xl[6] = 1.0
+        steady = p.wind.steady_velocity
+        pull = np.zeros(3)  # the horizontal force the line and the air put on the vehicle
+        if np.any(steady != 0.0):
+            nodes, attitude, tensions, pull = self._steady_line(steady)
+            self._xl[6:10] = attitude
+            lid = load_position - quaternion_to_matrix(attitude)[:, 2] * p.load.attachment_height
+            self._px = nodes + (lid - nodes[-1])
+            hook = self._px[0].copy()
+            self._tensions[:] = tensions
+        else:
+            lengths = cable.segment_length + g * below / self._k
+            attach = load_position - np.array([0.0, 0.0, p.load.attachment_height])
+            hook = attach - np.array([0.0, 0.0, np.sum(lengths)])
+            self._px = np.zeros((n + 1, 3))
+            self._px[:, :] = hook
+            self._px[1:, 2] += np.cumsum(lengths)
+            self._tensions[:] = below * g
+        self._xv = hover_state(hook - hook_offset, self._pveh, extra_weight=line_weight)
+        if np.any(pull != 0.0):
+            # tilted into the wind: the thrust holds the weight, the line's pull and the drag
+            # (the offset hook's trim moment of `hover_state` is kept; it is small)
+            held = pull + np.array([0.0, 0.0, self._xv[X_THRUST]])
+            self._xv[X_QUAT] = _quaternion_from_z(held / np.linalg.norm(held))
+            self._xv[X_THRUST] = np.linalg.norm(held)
+            self._xv[X_POS] = hook - quaternion_to_matrix(self._xv[X_QUAT]) @ hook_offset
+        self._pv = np.zeros((n + 1, 3))
         self._fc_state = np.zeros(FC_STATE_SIZE)
         if p.controller.adaptive:
             # start the observer at its steady state (d_hat = z at rest): the line's pull
-            # beyond any known feedforward, per unit vehicle mass, downward
+            # beyond any known feedforward, and the steady wind's, per unit vehicle mass
             unknown = line_weight - p.controller.load_weight_feedforward
             self._fc_state[2] = unknown / p.vehicle.mass
+            self._fc_state[:2] = pull[:2] / p.vehicle.mass
         self._time = 0.0
         self._ticks = 0
         self._last_acceleration = np.zeros(3)
@@ -688,10 +726,68 @@ class World:
         self._pending = np.tile(hold, (self._delay_ticks, 1))  # commands not yet seen
         self._wind = WindField(p.wind, np.random.default_rng(seed))
         self._wind_now = np.zeros(3)
-        self._tensions[:] = below * g
         self._hook_velocity_before = np.zeros(3)
         self.last_ticks: TickSamples | None = None
         return self.truth()
+
+    def _steady_line(self, wind: np.ndarray, iterations: int = 8):
+        """The line at rest in the steady `wind` (3,) [m/s], NED: node positions (n+1, 3)
+        from the hook (node 0 at the origin), the bucket's attitude (4,), the segment
+        tensions (n,) [N] and the horizontal force (3,) [N] on the vehicle (the line's pull,
+        half the top segment's drag and the fuselage's own drag).
+
+        From the bucket up, each segment carries the weight and the drag of everything below
+        it and lies along that force; its cross-flow drag depends on its direction, and the
+        bucket's drag on its attitude (the pull at the lid balances the bucket's own weight
+        and drag, so at rest its axis lies along them), hence a fixed point, converged to
+        round-off in a few iterations (the lean is a few degrees)."""
+        p = self.params
+        cable, g = p.cable, p.gravity
+        n = cable.segments
+        down = np.array([0.0, 0.0, 1.0])
+        directions = np.tile(down, (n, 1))
+        rel = -np.asarray(wind, dtype=np.float64)  # the air relative to the line at rest
+        axis = down  # the bucket's axis: along its own weight and drag (the lid's pull)
+        for _ in range(iterations):
+            attitude = _quaternion_from_z(axis)
+            R = quaternion_to_matrix(attitude)
+            b = R.T @ rel
+            cross = np.hypot(b[0], b[1])
+            drag_body = np.array(
+                [
+                    -self._pload[P_CROSS] * cross * b[0],
+                    -self._pload[P_CROSS] * cross * b[1],
+                    -self._pload[P_AXIAL] * abs(b[2]) * b[2],
+                ]
+            )
+            carried = self._pload[0] * g * down + R @ drag_body  # the bucket (+ half a node)
+            axis = carried / np.linalg.norm(carried)
+            segment = np.empty((n, 3))  # each segment's cross-flow drag [N] (`segment_drag`)
+            for s_ in range(n):
+                normal = rel - (rel @ directions[s_]) * directions[s_]
+                segment[s_] = -self._drag * np.linalg.norm(normal) * normal
+            below = np.empty((n, 3))
+            for s_ in range(n - 1, -1, -1):
+                carried = carried + 0.5 * segment[s_]  # the lower end's half
+                below[s_] = carried
+                carried = carried + 0.5 * segment[s_]  # the upper end's half ...
+                if s_ > 0:  # ... on an inner node, with its weight
+                    carried = carried + cable.node_mass * g * down
+            directions = below / np.linalg.norm(below, axis=1)[:, None]
+        tensions = np.linalg.norm(below, axis=1)
+        lengths = cable.segment_length + tensions / self._k
+        nodes = np.zeros((n + 1, 3))
+        nodes[1:] = np.cumsum(lengths[:, None] * directions, axis=0)
+        vehicle_drag = (
+            0.5
+            * self._pveh[P_AIR_DENSITY]
+            * self._pveh[P_DRAG_AREA : P_DRAG_AREA + 3]
+            * np.abs(rel)
+            * -rel
+        )  # level body axes = NED
+        pull = below[0] + 0.5 * segment[0] + vehicle_drag
+        pull[2] = 0.0
+        return nodes, attitude, tensions, pull
 
     # -- disturbances -----------------------------------------------------------------------
 

@@ -334,6 +334,40 @@ def test_steady_wind_deflects_the_load_downwind():
     assert abs(d[0]) < 0.05 * abs(d[1])  # east, not north
 
 
+@pytest.mark.parametrize("integrator", ["implicit", "explicit"])
+def test_an_episode_in_steady_wind_starts_at_the_lines_static_lean(integrator):
+    # On a held hook the reset's line is the chain's exact static equilibrium in the wind:
+    # nothing moves (a plumb start would swing 2 m at this 8.4 degree lean)
+    params = WorldParams(
+        vehicle_mode="held",
+        line_integrator=integrator,
+        wind=WindParams(speed=10.0, direction=np.pi / 2),
+    )
+    world = World(params)
+    start = world.reset(np.array([0.0, 0.0, -20.0]), seed=0)
+    assert start.load_position == pytest.approx([0.0, 0.0, -20.0], abs=1e-12)
+    d = start.load_position - start.hook_position
+    assert 8.0 < np.degrees(np.arctan2(d[1], d[2])) < 9.0 and abs(d[0]) < 1e-12
+    hold = np.concatenate([start.vehicle_position, np.zeros(6)])
+    truth = world.step(hold, 20.0)
+    np.testing.assert_allclose(truth.load_position, start.load_position, rtol=0, atol=1e-9)
+
+
+def test_a_flown_hover_in_steady_wind_starts_nearly_still():
+    # Flown, the vehicle starts tilted into the wind with its disturbance observer at the
+    # steady pull; what moves is the flight controller settling 6 cm upwind of its command
+    # (its attitude loop has no integral on the hook's moment): the load moves 0.10 m in the
+    # first 10 s, against 1.15 m from a plumb start in the same 5 m/s (measured)
+    world = World(WorldParams(wind=WindParams(speed=5.0)))
+    start = world.reset(np.array([0.0, 0.0, -20.0]), seed=0)
+    hold = np.concatenate([start.vehicle_position, np.zeros(6)])
+    worst = 0.0
+    for _ in range(100):
+        truth = world.step(hold, 0.1)
+        worst = max(worst, float(np.linalg.norm(truth.load_position - start.load_position)))
+    assert worst < 0.12
+
+
 def test_rotor_force_holds_vehicle_and_load_at_hover():
     world = World()
     command = np.concatenate([world.truth().vehicle_position, np.zeros(6)])
