@@ -46,9 +46,11 @@ TRUSTED = "(a policy directory is trusted code: its files are unpickled; load on
 ALGORITHMS = ("ppo", "sac")
 
 
-def learner_spaces() -> tuple[spaces.Dict, spaces.Box]:
+def learner_spaces(wind_estimate: bool = False) -> tuple[spaces.Dict, spaces.Box]:
     """The learner's observation Dict (before flattening) and action Box."""
-    env = LearnerObservation(ReferenceOffsetAction(SlungLoadEnv("hover", observation_mode="true")))
+    env = LearnerObservation(
+        ReferenceOffsetAction(SlungLoadEnv("hover", observation_mode="true")), wind_estimate
+    )
     return env.observation_space, env.action_space
 
 
@@ -111,7 +113,7 @@ class PPOController(ControllerBase):
                 f"policy: {model_path} is not a readable {self.config['algorithm'].upper()} "
                 f"policy ({err}) {TRUSTED}"
             ) from err
-        self._dict_space, action_space = learner_spaces()
+        self._dict_space, action_space = learner_spaces(self.config.get("wind_estimate", False))
         expected = spaces.flatdim(self._dict_space)
         got = self.model.observation_space.shape
         if got != (expected,):

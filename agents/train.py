@@ -68,6 +68,7 @@ ActionBase = Literal["damping", "reference"]
 ACTION_BASES = ("damping", "reference")
 EVAL_SEED_OFFSET = 10_000  # held-out seeds: never used for training episodes
 RESUMABLE_CHANGES = ("timesteps", "vector_backend")  # what a resumed run may change
+LATER_FIELDS = {"wind_estimate": False}  # config fields added after runs were stored
 
 
 @dataclass(frozen=True)
@@ -87,6 +88,9 @@ class TrainConfig:
     # learns a residual on it), or "reference", the reference follower
     action_base: ActionBase = "damping"
     action_scale: float = OFFSET_SCALE  # [m] offset per unit action
+    # the env's wind estimate in the learner's observation (slung_env.wrappers); off for the
+    # shipped policies, which were trained before the key existed
+    wind_estimate: bool = False
     eval_every: int = 500_000  # [steps]
     eval_episodes: int = 6  # held-out seeds, one batch, the maneuvers in turn
     checkpoint_every: int = 500_000  # [steps]
@@ -191,7 +195,7 @@ def make_env(config: TrainConfig, evaluation: bool = False):
 
     def factory():
         env = SlungLoadEnv(**_env_kwargs(config, evaluation))
-        return learner_env(env, config.action_scale, config.damping)
+        return learner_env(env, config.action_scale, config.damping, config.wind_estimate)
 
     return factory
 
@@ -214,7 +218,7 @@ def _learner_batch(config: TrainConfig, n: int, kwargs: dict, mode: AutoresetMod
     else:
         factory = functools.partial(SlungLoadEnv, **kwargs)
         batch = SyncVectorEnv([factory] * n, autoreset_mode=mode)
-    return learner_vector_env(batch, config.action_scale, config.damping)
+    return learner_vector_env(batch, config.action_scale, config.damping, config.wind_estimate)
 
 
 def fly_policy(policy, config: TrainConfig, maneuver: str, seeds: int, first_seed: int,
@@ -318,7 +322,7 @@ def train(
     saved_before = saved.exists()
     now = _config_json(config)
     if saved.exists():
-        stored = _read_json(saved)
+        stored = {**LATER_FIELDS, **_read_json(saved)}
         changed = [
             k
             for k in sorted(set(stored) | set(now))
@@ -533,6 +537,9 @@ def main(argv: list[str] | None = None) -> int:
         help="what the action offsets: the damping law (a residual) or the reference",
     )
     parser.add_argument("--tensorboard", action="store_true")
+    parser.add_argument(
+        "--wind-estimate", action="store_true", help="the env's wind estimate in the observation"
+    )
     for name, kind, help_ in HYPERPARAMETERS:
         parser.add_argument(
             "--" + name.replace("_", "-"), type=kind, default=None, help=f"{help_} "
@@ -554,6 +561,7 @@ def main(argv: list[str] | None = None) -> int:
             "normalize": not args.no_normalize, "eval_every": args.eval_every,
             "eval_episodes": args.eval_episodes, "checkpoint_every": args.checkpoint_every,
             "tensorboard": args.tensorboard, "action_base": args.action_base,
+            "wind_estimate": args.wind_estimate,
         }  # fmt: skip
         explicit = {k: v for k, v in given.items() if _given(argv, k)}
         tuned = {n: getattr(args, n) for n, _, _ in HYPERPARAMETERS if getattr(args, n) is not None}

@@ -9,7 +9,9 @@ real-time-iteration mode (one SQP iteration per guidance cycle, warm-started fro
 shifted previous solution), or converged SQP. The integrator is a constructor argument:
 RK4 (default) or 2-stage Gauss-Legendre on the continuous model in minimal coordinates, or
 the project's midpoint VI as discrete dynamics (then acados and VI-DDP solve the same
-discrete problem).
+discrete problem). The model carries the load's drag in the wind estimate as the DDP
+controllers' does (`wind_model`, `RecedingHorizonGuidance`): the drag coefficient and the air
+velocity are runtime parameters of the compiled solver, set from self.system every cycle.
 
 A solver status other than success (0) is a failed solve: the last good plan is kept and
 `diagnostics["plan_message"]` gives the acados status. Without the extra `.[acados]` the
@@ -59,8 +61,9 @@ class AcadosGuidance(RecedingHorizonGuidance):
     solver : {"rti", "sqp"}
         "rti": one SQP iteration per call (real-time iteration, default); "sqp": iterate to
         convergence (at most `max_iterations`).
-    horizon, dt, weights
-        As `DDPGuidance` (12 s, 0.1 s, eq. 67's weights read in feet and pounds).
+    horizon, dt, weights, wind_model
+        As `DDPGuidance` (12 s, 0.1 s, eq. 67's weights read in feet and pounds, the load's
+        drag in the estimated wind).
     alpha
         The VI's quadrature point (integrator "vi" only; 1/2 is the midpoint rule).
     max_iterations
@@ -79,10 +82,11 @@ class AcadosGuidance(RecedingHorizonGuidance):
         weights: TrackingWeights | None = None,
         alpha: float = 0.5,
         max_iterations: int = 50,
+        wind_model: bool = True,
     ) -> None:
         if not acados_available():
             raise ImportError(f"controller 'acados-nmpc': {INSTALL_HINT}")
-        super().__init__(horizon=horizon, dt=dt, weights=weights)
+        super().__init__(horizon=horizon, dt=dt, weights=weights, wind_model=wind_model)
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator: must be one of {INTEGRATORS}, got {integrator!r}")
         if solver not in NLP_SOLVERS:
@@ -113,6 +117,7 @@ class AcadosGuidance(RecedingHorizonGuidance):
 
     def _solve(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[Plan, SolveReport]:
         ocp, n, trim = self._ocp, self.knots, self.system.trim_force
+        ocp.set_system(self.system)  # its load drag in the current air velocity
         x0 = ocp.initial_state(q, v)
         if self.plan is not None:  # the last good plan, shifted to t
             us = self.plan.shifted_controls(t, trim)

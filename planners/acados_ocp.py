@@ -17,11 +17,25 @@ Three dynamics, the integrator of the OCP (`INTEGRATORS`):
   cos theta cos phi) (NED; s = e_z hangs straight down), one explicit RK4 step per knot;
 - "irk": the same continuous model, one step of 2-stage Gauss-Legendre (implicit, order 4).
 
-The masses, the cable length and gravity are runtime parameters, the weights and references
-are set per solve: one compiled solver serves every task. Solvers are generated and compiled
-once per (integrator, N, dt, alpha, nlp solver) into a cache directory
-(`SLUNG_ACADOS_CACHE`, default ~/.cache/slung-load-benchmark/acados), under a file lock, so
-parallel workers build it once.
+The load's drag in a wind is in all three: F = c |r| r on the load, r = w - v_l,xy
+(planners.systems.slung_load). The continuous model takes it at the load's velocity; "vi"
+takes it as the closed form does, at both knots with the velocity map's load velocity
+(trapezoidal, planners.systems.slung_kernels): F(x_k) in F_d^- and F(x_{k+1}) in F_d^+, with
+p_{k+1} implicit in the load's x, y momentum, solved by `DRAG_NEWTON_STEPS` = 3 Newton steps
+unrolled in the expression from the predictor p_hat + alpha dt F(x_k) (the kernel's
+iteration; the step and its Jacobians then equal the kernel's to round-off, 2e-16 and 1e-14
+relative, at up to 8.5x the project's drag and 25 m/s of slip; 2 steps leave 2e-9).
+|r| is sqrt(|r|^2 + eps^2) with eps = 1e-8 m/s
+(`SLIP_FLOOR`), so that casadi's derivatives exist at r = 0 (where the exact |r| has none and
+its chain rule gives 0/0); F then differs from the project's by at most c eps^2 / 2, 3e-18 N.
+
+The masses, the cable length, gravity, the drag coefficient and the air velocity are runtime
+parameters (`PARAMETERS`, set per solve from the controller's model, whose air velocity follows
+the wind estimate), and the weights and references are set per solve: one compiled solver
+serves every task and every wind. Solvers are generated and compiled once per (integrator, N,
+dt, alpha, nlp solver) and model form (`MODEL_FORM`, in the digest, so a solver of an older
+form is never loaded) into a cache directory (`SLUNG_ACADOS_CACHE`, default
+~/.cache/slung-load-benchmark/acados), under a file lock, so parallel workers build it once.
 """
 
 from __future__ import annotations
@@ -51,6 +65,12 @@ INSTALL_HINT = (
 )
 CACHE_VARIABLE = "SLUNG_ACADOS_CACHE"
 NQ, NU, NY = 6, 3, 15  # Cartesian configuration, input, stage residual sizes
+# the runtime parameters: M, m [kg], L [m], g [m/s^2], c [kg/m], w_x, w_y [m/s]
+PARAMETERS = ("vehicle_mass", "load_mass", "cable_length", "gravity", "load_drag", "w_x", "w_y")
+# the generated model's form, part of every solver's digest: change it with the model
+MODEL_FORM = "load-drag-2-trapezoidal"
+SLIP_FLOOR = 1e-8  # [m/s] eps of |r| = sqrt(|r|^2 + eps^2) (module docstring)
+DRAG_NEWTON_STEPS = 3  # unrolled Newton steps of "vi"'s implicit p_{k+1} (module docstring)
 
 
 def acados_available() -> bool:
@@ -87,30 +107,74 @@ def _acados():
 # -- the models (casadi) --------------------------------------------------------------------
 
 
+def parameters(system) -> np.ndarray:
+    """The runtime parameters (`PARAMETERS`) of a planners.systems.SlungLoadPointMass."""
+    return np.array([system.vehicle_mass, system.load_mass, system.cable_length, system.gravity,
+                     system.load_drag, *system.air_velocity], dtype=np.float64)  # fmt: skip
+
+
+def _load_drag(c, wind, load_velocity):
+    """F = c |r| r (3,) [N] with r = wind - v_l,xy and a zero z component (casadi)."""
+    import casadi as ca
+
+    r = wind - load_velocity[:2]
+    magnitude = ca.sqrt(ca.dot(r, r) + SLIP_FLOOR**2)
+    return ca.vertcat(c * magnitude * r, 0)
+
+
+def _knot_velocity(q, p, M, m):
+    """v = P(q) M^-1 p (6,), the VI's velocity map at alpha = 1/2 (casadi; `vi_step`'s)."""
+    import casadi as ca
+
+    d = q[:3] - q[3:]
+    wv, wl = p[:3] / M, p[3:] / m
+    c_tan = ca.dot(d, wv - wl) / ((1.0 / M + 1.0 / m) * ca.dot(d, d))
+    return ca.vertcat(wv - c_tan * d / M, wl + c_tan * d / m)
+
+
 def _vi_model(dt: float, alpha: float):
-    """The constrained midpoint VI step in closed form, x = [q, p] : (12,)."""
+    """The constrained midpoint VI step in closed form, x = [q, p] : (12,), with the
+    trapezoidal drag: F_k at x_k in F_d^-, F(x_{k+1}) in F_d^+ (implicit in p_{k+1}, solved
+    by `DRAG_NEWTON_STEPS` unrolled Newton steps, as `_implicit_drag` solves it)."""
     import casadi as ca
 
     q, p, u = ca.SX.sym("q", 6), ca.SX.sym("p", 6), ca.SX.sym("u", 3)
-    par = ca.SX.sym("par", 4)
-    M, m, L, g = par[0], par[1], par[2], par[3]
+    par = ca.SX.sym("par", len(PARAMETERS))
+    M, m, L, g, c, wind = par[0], par[1], par[2], par[3], par[4], par[5:7]
     ez = ca.vertcat(0, 0, 1)
+    d = q[:3] - q[3:]
+    dd = ca.dot(d, d)
+    # the knot velocity v = P(q) M^-1 p (the velocity map at alpha = 1/2), where vi_step takes
+    # the drag; also the cost's velocity (MidpointVI.velocity): for alpha != 1/2 that has an
+    # O(dt) correction that VI-DDP applies and this model does not
+    velocity = _knot_velocity(q, p, M, m)
+    drag = _load_drag(c, wind, velocity[3:])
     w = (1.0 - alpha) * dt
     vv = (p[:3] + w * u) / M + w * g * ez  # free half-step velocities
-    vl = p[3:] / m + w * g * ez
-    d = q[:3] - q[3:]
+    vl = (p[3:] + w * drag) / m + w * g * ez
     f = d + dt * (vv - vl)
-    dd, ddf, e = ca.dot(d, d), ca.dot(d, f), ca.dot(f, f) - L * L
+    ddf, e = ca.dot(d, f), ca.dot(f, f) - L * L
     mu = e / (ddf + ca.sqrt(ddf * ddf - dd * e))  # the small root, as in vi_step
     lam = mu / (2.0 * dt * (1.0 / M + 1.0 / m))
     vv, vl = vv - (2.0 * lam / M) * d, vl + (2.0 * lam / m) * d
     q1 = ca.vertcat(q[:3] + dt * vv, q[3:] + dt * vl)
-    p1 = ca.vertcat(M * vv + alpha * dt * (u + M * g * ez), m * vl + alpha * dt * m * g * ez)
-    # the cost's velocity: the momentum's kinetic-metric projection (MidpointVI.velocity);
-    # for alpha != 1/2 it has an O(dt) correction that VI-DDP applies and this model does not
-    wv, wl = p[:3] / M, p[3:] / m
-    c = ca.dot(d, wv - wl) / ((1.0 / M + 1.0 / m) * dd)
-    velocity = ca.vertcat(wv - c * d / M, wl + c * d / m)
+    a = alpha * dt
+    p_hat = ca.vertcat(M * vv + a * (u + M * g * ez), m * vl + a * m * g * ez)
+    # p_{k+1} = p_hat + a F(q_{k+1}, p_{k+1}) on the load's x, y momentum P: Newton from the
+    # predictor p_hat + a F_k, with dR/dP = I + a (dF/dr) W, W = dv_l,xy/dP (slung_kernels)
+    d1 = q1[:3] - q1[3:]
+    k = 1.0 / (m * m * (1.0 / M + 1.0 / m) * ca.dot(d1, d1))
+    W = ca.SX.eye(2) / m - k * (d1[:2] @ d1[:2].T)
+    P = p_hat[3:5] + a * drag[:2]
+    for _ in range(DRAG_NEWTON_STEPS):
+        r = wind - _knot_velocity(q1, ca.vertcat(p_hat[:3], P, p_hat[5]), M, m)[3:5]
+        n = ca.sqrt(ca.dot(r, r) + SLIP_FLOOR**2)
+        residual = P - p_hat[3:5] - a * c * n * r
+        S = ca.SX.eye(2) + a * c * (n * ca.SX.eye(2) + (r @ r.T) / n) @ W
+        det = S[0, 0] * S[1, 1] - S[0, 1] * S[1, 0]
+        P = P - ca.vertcat(S[1, 1] * residual[0] - S[0, 1] * residual[1],
+                           S[0, 0] * residual[1] - S[1, 0] * residual[0]) / det  # fmt: skip
+    p1 = ca.vertcat(p_hat[:3], P, p_hat[5])
     x = ca.vertcat(q, p)
     return x, u, par, {"disc_dyn_expr": ca.vertcat(q1, p1)}, q, velocity
 
@@ -122,12 +186,13 @@ def _minimal_model():
     [[(M + m) I, m L S], [m L S', m L^2 S'S]]; eliminating the vehicle's acceleration (a Schur
     complement) leaves a diagonal 2 x 2 system for the angles, so the equations of motion are
     in closed form (a symbolic 5 x 5 solve made casadi's expressions 4x slower to evaluate).
+    The load's drag F(v_l) is part of the force on the load.
     """
     import casadi as ca
 
     r, rdot, u = ca.SX.sym("r", 5), ca.SX.sym("rdot", 5), ca.SX.sym("u", 3)
-    par = ca.SX.sym("par", 4)
-    M, m, L, g = par[0], par[1], par[2], par[3]
+    par = ca.SX.sym("par", len(PARAMETERS))
+    M, m, L, g, c, wind = par[0], par[1], par[2], par[3], par[4], par[5:7]
     theta, phi = r[3], r[4]
     ct, st, cp, sp = ca.cos(theta), ca.sin(theta), ca.cos(phi), ca.sin(phi)
     s = ca.vertcat(st * cp, sp, ct * cp)
@@ -136,7 +201,9 @@ def _minimal_model():
     relative = S @ angle_rates  # ds/dt
     b = ca.jacobian(relative, r[3:]) @ angle_rates  # d^2 s/dt^2 at zero angular acceleration
     ez = ca.vertcat(0, 0, 1)
-    f_vehicle, f_load = u + M * g * ez, m * g * ez
+    load_velocity = rdot[:3] + L * relative
+    f_vehicle = u + M * g * ez
+    f_load = m * g * ez + _load_drag(c, wind, load_velocity)
     rhs1 = f_vehicle + f_load - m * L * b
     rhs2 = L * (S.T @ (f_load - m * L * b))
     reduced = rhs2 - (m * L / (M + m)) * (S.T @ rhs1)
@@ -144,7 +211,7 @@ def _minimal_model():
     alpha = ca.vertcat(reduced[0] / (scale * cp * cp), reduced[1] / scale)
     a_vehicle = (rhs1 - m * L * (S @ alpha)) / (M + m)
     q = ca.vertcat(r[:3], r[:3] + L * s)  # Cartesian points, vehicle then load
-    velocity = ca.vertcat(rdot[:3], rdot[:3] + L * relative)
+    velocity = ca.vertcat(rdot[:3], load_velocity)
     x = ca.vertcat(r, rdot)
     xdot = ca.SX.sym("xdot", 10)
     explicit = ca.vertcat(rdot, a_vehicle, alpha)
@@ -154,7 +221,8 @@ def _minimal_model():
 
 @dataclass(frozen=True)
 class SolverKey:
-    """What a compiled solver depends on (everything else is set at runtime)."""
+    """What a compiled solver depends on (everything else is set at runtime; the model's form
+    `MODEL_FORM` is in the digest)."""
 
     integrator: Integrator
     knots: int
@@ -164,7 +232,7 @@ class SolverKey:
     max_iterations: int
 
     def digest(self) -> str:
-        text = json.dumps(self.__dict__, sort_keys=True) + _acados_version()
+        text = json.dumps(self.__dict__, sort_keys=True) + _acados_version() + MODEL_FORM
         return hashlib.sha1(text.encode()).hexdigest()[:12]
 
 
@@ -201,7 +269,7 @@ def _build_ocp(key: SolverKey, directory: Path):
     ocp = at.AcadosOcp()
     ocp.model = model
     ocp.dims.N = key.knots
-    ocp.parameter_values = np.array([64.0, 3.81, 14.0, 9.80665])  # replaced at every solve
+    ocp.parameter_values = np.array([64.0, 3.81, 14.0, 9.80665, 0.0, 0.0, 0.0])  # set per solve
     ocp.cost.cost_type = ocp.cost.cost_type_e = "NONLINEAR_LS"
     ocp.cost.W, ocp.cost.W_e = np.eye(NY), np.eye(NQ)
     ocp.cost.yref, ocp.cost.yref_e = np.zeros(NY), np.zeros(NQ)
@@ -301,6 +369,10 @@ class StageArrays:
         self._cost_set = lib.ocp_nlp_cost_model_set
         for fn in (self._out_set, self._out_get, self._cost_set):
             fn.argtypes, fn.restype = signature, None
+        self._params_set = getattr(lib, f"{solver.model_name}_acados_update_params")
+        self._params_set.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p, ctypes.c_int]
+        self._params_set.restype = ctypes.c_int
+        self._capsule = solver.capsule
         self._handles = (solver.nlp_config, solver.nlp_dims)
         self._out, self._in = solver.nlp_out, solver.nlp_in
         self.knots = solver.N
@@ -321,6 +393,14 @@ class StageArrays:
         self._rows(self._cost_set, self._in, b"yref", np.ascontiguousarray(yref, dtype=float))
         terminal = np.ascontiguousarray(yref_terminal, dtype=np.float64)[None, :]
         self._rows(self._cost_set, self._in, b"yref", terminal, first=self.knots)
+
+    def set_parameters(self, values: np.ndarray) -> None:
+        """The model's runtime parameters (`PARAMETERS`), the same at every knot 0 .. N."""
+        values = np.ascontiguousarray(values, dtype=np.float64)
+        for k in range(self.knots + 1):
+            status = self._params_set(self._capsule, k, values.ctypes.data, values.size)
+            if status != 0:
+                raise RuntimeError(f"acados refused the parameters at knot {k} (status {status})")
 
     def iterate(self, nx: int, nu: int) -> tuple[np.ndarray, np.ndarray]:
         """The current iterate: states (N+1, nx) and controls (N, nu)."""
@@ -350,24 +430,33 @@ class GuidanceOCP:
         self.solver = create_solver(key)
         self._io = StageArrays(self.solver)
         self.system = None
+        self._parameters = None
 
     def configure(self, system, weights) -> None:
-        """Set the model's masses, length and gravity and the eq. 67 weights at every knot.
+        """Set the model (`set_system`) and the eq. 67 weights at every knot.
 
         system : planners.systems.SlungLoadPointMass; weights : TrackingWeights (SI).
         """
-        from planners.variational import MidpointVI
-
         n = self.key.knots
-        par = np.array([system.vehicle_mass, system.load_mass, system.cable_length,
-                        system.gravity])  # fmt: skip
         stage = 2.0 * np.diag(np.concatenate([weights.position, weights.velocity,
                                               weights.control]))  # fmt: skip
-        for k in range(n + 1):
-            self.solver.set(k, "p", par)
-            if k < n:
-                self.solver.cost_set(k, "W", stage)
+        for k in range(n):
+            self.solver.cost_set(k, "W", stage)
         self.solver.cost_set(n, "W", 2.0 * np.diag(weights.terminal))
+        self.set_system(system)
+
+    def set_system(self, system) -> None:
+        """Use `system`'s masses, length, gravity, load drag and air velocity from the next
+        solve on (a SlungLoadPointMass; a controller calls this every cycle with its model in
+        the current wind). The parameters are written only when they change."""
+        from planners.variational import MidpointVI
+
+        if system is self.system:
+            return
+        values = parameters(system)
+        if self._parameters is None or not np.array_equal(values, self._parameters):
+            self._io.set_parameters(values)
+            self._parameters = values
         self.system = system
         self._vi = MidpointVI(system, self.key.dt, self.key.alpha)
 

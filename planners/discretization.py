@@ -28,7 +28,9 @@ class CompiledMidpointKernels(Protocol):
     """Optional compiled fast path a system may offer the variational integrator.
 
     `vi_rollout` returns xs : (N+1, 2 nq) and `vi_linearize_trajectory` returns (As, Bs), both
-    raising IntegrationError with the failing knot. See SlungLoadPointMass.
+    raising IntegrationError with the failing knot; they include the system's knot force, if
+    any (`MechanicalSystem.knot_force`). See SlungLoadPointMass, which also offers
+    `vi_velocity_trajectory` and `vi_knot_force_trajectory` (used by `MidpointVI` if present).
     """
 
     def vi_rollout(self, q0, p0, us, dt: float, alpha: float) -> object: ...

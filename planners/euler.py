@@ -4,7 +4,12 @@ x = [q, qdot], x_{k+1} = x_k + dt [qdot_k; a(q_k, qdot_k, u_k)], with a the cont
 constrained acceleration (the cable force found at acceleration level), and the linearization
 A = I + f_x dt, B = f_u dt. For the mass-spring this is eq. 33 (whose matrix entry "-5 q_k dt"
 is a slip for -5 dt). Nothing holds the state on the constraint: Euler drifts off it, which is
-part of what the benchmark compares.
+part of what the benchmark compares. Velocity-dependent forces (the slung model's load drag in
+a wind, F(v_l) = c |r| r) are part of the continuous acceleration, evaluated at the knot like
+everything else: Euler has no quadrature point to distinguish, so a system's knot force is
+simply part of its force. For the slung model the cable force then carries the drag too,
+Lambda = (d.(u/M - F/m) + |ddot|^2) / (2 (1/M + 1/m) |d|^2), and f_x gets dF/dv_l
+(planners.systems.slung_kernels.acceleration_jacobians).
 """
 
 from __future__ import annotations

@@ -23,6 +23,15 @@ the same way, with what was wrong in `diagnostics["plan_message"]`, before any s
   the cable length by more than `length_tolerance` (25 %) of it, or not below the hook. Such
   an estimate (a wrong frame, a diverged filter) used to give a confident plan, e.g. a
   9.6 m/s^2 dive towards a load 100 m away, which then became the last good plan.
+Wind (`wind_model=True`, the default): the model carries the bucket's and the line's drag
+lumped at the load (`Task.load_drag`, slung_env.sim.lumped_drag) in the air velocity of the
+observation's `wind_estimate`, the estimate the vehicle's sensing makes (never the truth), so
+the plan leans the line into the wind and puts the load, not the line, on its reference. The
+estimate is read afresh every cycle; one that is not finite or exceeds `WIND_BOUND` is not
+planned on: that cycle plans in still air (drag in calm air only) and
+`diagnostics["wind_ok"]` is False with the reason in `diagnostics["wind_message"]`; an
+observation without the key (a plant that estimates no wind) plans in still air the same way.
+`wind_model=False` plans without aerodynamics, as the paper does.
 For the DDP, only the solver's documented failures count as a failed solve: `IntegrationError`
 (a step of the model that cannot be taken, also in the initial rollout), a `DDPResult` that is
 not `success`, and `FloatingPointError` (under `np.errstate(all="raise")`; the DDP's line
@@ -32,6 +41,7 @@ propagates.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from functools import partialmethod
 from typing import Any, Literal
@@ -56,6 +66,7 @@ from slung_env.observation import (
     VEHICLE_ATTITUDE,
     VEHICLE_POSITION,
     VEHICLE_VELOCITY,
+    WIND_ESTIMATE,
     make_action,
 )
 
@@ -66,6 +77,9 @@ DiscretizationName = Literal["vi", "euler"]
 # line's stretch (2 cm static, decimetres in a jerk), a briefly slack line, the estimator's
 # centimetres; far from what a wrong frame or a diverged filter gives (0 m, 100 m).
 LENGTH_TOLERANCE = 0.25
+# [m/s] the largest air velocity planned on: a 60 kt gale, far beyond what a 64 kg helicopter
+# carries a slung load in (E); a larger estimate is a diverged filter, not weather
+WIND_BOUND = 30.0
 DISCRETIZATIONS: dict[str, type[Discretization]] = {
     "vi": MidpointVI,
     "euler": EulerDiscretization,
@@ -153,6 +167,9 @@ class RecedingHorizonGuidance(ControllerBase):
         Knot spacing [s]; 0.1 s in Sec. 6.1.
     weights : TrackingWeights
         Eq. 67 weights in SI; default the paper's read in feet and pounds.
+    wind_model : bool
+        Plan with the load's drag in the estimated wind (module docstring); False: no
+        aerodynamics, the paper's model.
     """
 
     length_tolerance: float = LENGTH_TOLERANCE  # see LENGTH_TOLERANCE
@@ -164,8 +181,12 @@ class RecedingHorizonGuidance(ControllerBase):
         horizon: float = 12.0,
         dt: float = 0.1,
         weights: TrackingWeights | None = None,
+        wind_model: bool = True,
     ) -> None:
         super().__init__()
+        if not isinstance(wind_model, bool | np.bool_):
+            raise ValueError(f"wind_model: must be a bool, got {type(wind_model).__name__}")
+        self.wind_model = bool(wind_model)
         self.horizon = positive("horizon", horizon)
         self.dt = positive("dt", dt)
         self.knots = round(self.horizon / self.dt)
@@ -199,6 +220,7 @@ class RecedingHorizonGuidance(ControllerBase):
             load_mass=task.load_mass,
             cable_length=task.cable_length,
             gravity=task.gravity,
+            load_drag=task.load_drag if self.wind_model else 0.0,
         )
         self.plan = None
         self._setup(task)
@@ -212,6 +234,8 @@ class RecedingHorizonGuidance(ControllerBase):
         problem, t, offset = self._read_input(obs)
         self._next_time = t + self.task.guidance_period
         self.diagnostics = {"plan_ok": True, "plan_message": ""}
+        if self.wind_model:
+            self._read_wind(obs)
         plan, report = None, None
         if problem:
             self.diagnostics.update(plan_ok=False, plan_message=problem)
@@ -287,6 +311,29 @@ class RecedingHorizonGuidance(ControllerBase):
                 )
         return "; ".join(problems), t, offset
 
+    def _read_wind(self, obs: dict[str, np.ndarray]) -> None:
+        """Set self.system's air velocity from obs[WIND_ESTIMATE] (still air if it is absent
+        or unfit, module docstring) and say which in the diagnostics."""
+        message = ""
+        wind = np.zeros(2)
+        if WIND_ESTIMATE not in obs:
+            message = f"{WIND_ESTIMATE}: not in the observation; planning in still air"
+        else:
+            value = np.asarray(obs[WIND_ESTIMATE], dtype=np.float64).reshape(-1)
+            if value.shape != (3,) or not np.all(np.isfinite(value)):
+                message = f"{WIND_ESTIMATE}: not a finite (3,) vector ({value}); still air"
+            elif np.hypot(value[0], value[1]) > WIND_BOUND:
+                message = (
+                    f"{WIND_ESTIMATE}: {np.hypot(value[0], value[1]):.1f} m/s is beyond "
+                    f"{WIND_BOUND} m/s (a diverged estimate); planning in still air"
+                )
+            else:
+                wind = value[:2]
+        air = (float(wind[0]), float(wind[1]))
+        if air != self.system.air_velocity:
+            self.system = dataclasses.replace(self.system, air_velocity=air)
+        self.diagnostics.update(wind_ok=not message, wind_message=message, wind_used=list(air))
+
     def references(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """q_ref, v_ref : (N+1, 6) the [vehicle, load] references at the knots t + k dt.
 
@@ -312,8 +359,8 @@ class DDPGuidance(RecedingHorizonGuidance):
     discretization : {"vi", "euler"}
         The model the DDP propagates and linearizes: the midpoint variational integrator
         (the paper's) or explicit Euler (the baseline).
-    horizon, dt, weights
-        As `RecedingHorizonGuidance` (12 s, 0.1 s, the paper's weights).
+    horizon, dt, weights, wind_model
+        As `RecedingHorizonGuidance` (12 s, 0.1 s, the paper's weights, the wind model on).
     alpha : float
         The VI's quadrature point; Euler has none (anything but the default is refused).
     ddp : DDPSettings
@@ -331,12 +378,13 @@ class DDPGuidance(RecedingHorizonGuidance):
         alpha: float = 0.5,
         weights: TrackingWeights | None = None,
         ddp: DDPSettings | None = None,
+        wind_model: bool = True,
     ) -> None:
         if discretization not in DISCRETIZATIONS:
             raise ValueError(
                 f"discretization: must be one of {sorted(DISCRETIZATIONS)}, got {discretization!r}"
             )
-        super().__init__(horizon=horizon, dt=dt, weights=weights)
+        super().__init__(horizon=horizon, dt=dt, weights=weights, wind_model=wind_model)
         self.discretization: DiscretizationName = discretization
         self.alpha = in_closed_interval("alpha", alpha, 0.0, 1.0)
         if discretization == "euler" and self.alpha != 0.5:
@@ -346,13 +394,18 @@ class DDPGuidance(RecedingHorizonGuidance):
         self.last_result: DDPResult | None = None
 
     def _setup(self, task: Task) -> None:
-        if self.discretization == "vi":
-            self.model = MidpointVI(self.system, self.dt, self.alpha)
-        else:
-            self.model = EulerDiscretization(self.system, self.dt)
+        self.model = self._model()
         self.last_result = None
 
+    def _model(self) -> Discretization:
+        """The discretization of the current self.system (its air velocity changes)."""
+        if self.discretization == "vi":
+            return MidpointVI(self.system, self.dt, self.alpha)
+        return EulerDiscretization(self.system, self.dt)
+
     def _solve(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[Plan, SolveReport]:
+        if self.model.system is not self.system:
+            self.model = self._model()
         model, trim = self.model, self.system.trim_force
         us_init = (
             self.plan.shifted_controls(t, trim)

@@ -8,7 +8,9 @@ commanded acceleration, and produces the force
     u = M (a_ref + wn^2 (p_ref - x_v) + 2 zeta wn (v_ref - v_v)) - (M + m) g z,
 
 the last term being the steady state of the paper's adaptive element (it cancels the load's
-weight, not its swing). The controller sees the true state (error-free navigation, Sec. 7.3).
+weight, not its swing); in a wind (a system with `load_drag` and `air_velocity`) it also
+cancels the steady pull of the load's drag, -c |w| w at rest, as that element would. The
+controller sees the true state (error-free navigation, Sec. 7.3), the air velocity included.
 This isolates the guidance from the world simulator's richer physics: the plan's model and the
 plant differ only by the time step and the flight controller.
 """
@@ -55,6 +57,7 @@ class PointMassTruth:
     load_position: np.ndarray
     load_velocity: np.ndarray
     vehicle_force: np.ndarray  # (3,) [N] the tracker's force on the vehicle
+    air_velocity: np.ndarray  # (3,) [m/s] NED, the plant's (horizontal) wind
 
 
 class PointMassPlant:
@@ -72,7 +75,11 @@ class PointMassPlant:
         self._substeps = max(1, round(self._tick / positive("plant_dt", plant_dt)))
         self.vi = MidpointVI(self.system, self._tick / self._substeps)
         s = self.system
-        self._weight = np.array([0.0, 0.0, -(s.vehicle_mass + s.load_mass) * s.gravity])
+        wind = np.array([*s.air_velocity, 0.0])
+        self._air = wind
+        # the adaptive element's steady state: the weight and the drag of the load at rest
+        self._weight = -s.load_drag * np.linalg.norm(wind) * wind
+        self._weight[2] = -(s.vehicle_mass + s.load_mass) * s.gravity
         self.reset(np.array([0.0, 0.0, -20.0]))
 
     def reset(self, load_position) -> PointMassTruth:
@@ -116,6 +123,7 @@ class PointMassPlant:
             load_position=self._x[3:6].copy(),
             load_velocity=v[3:],
             vehicle_force=self._force.copy(),
+            air_velocity=self._air.copy(),
         )
 
 
@@ -139,6 +147,7 @@ def run_on_model(
         cable_length=s.cable_length,
         gravity=s.gravity,
         guidance_period=positive("guidance_period", guidance_period),
+        load_drag=s.load_drag,
     )
     return run_closed_loop(controller, maneuver, plant, task, duration=duration)
 

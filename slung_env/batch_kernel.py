@@ -10,10 +10,12 @@ active env by one guidance period in one call, in parallel over envs (numba `pra
    turbulence generator;
 2. the truth of `World.truth()`, and the maneuver's kicks;
 3. in "synthetic" mode the sensing of `sensing.pipeline.LoadSensing`: the navigation errors
-   (`navigation_step`), the load UKF's tick predictions (`_predict_ticks`), the frame captures
-   (`synthetic_measurement`) and their delayed results, which roll the filter back to the
-   capture time, update it (`swing_update`) and replay the stored accelerations; every random
-   number comes from the env's own sensing generator in the order of the Python reference;
+   (`navigation_step`), the load UKF's tick predictions (`_predict_ticks`, 4 states or 6 with
+   the wind), the frame captures (`synthetic_measurement`) and their delayed results, which
+   roll the filter back to the capture time, update it (`swing_update`), apply the wind
+   states' reset rule (`wind_guard`) and replay the stored accelerations and velocities;
+   every random number comes from the env's own sensing generator in the order of the Python
+   reference;
 4. the reward (eq. 67's running cost on the truth, trapezoidal over the step), termination
    (ground contact, a non-finite state, a failed estimator) and truncation.
 
@@ -32,7 +34,7 @@ import numpy as np
 from numba import njit, prange
 from numba.core.errors import NumbaTypeSafetyWarning
 
-from slung_env.sensing.load_estimator import _predict_ticks, swing_update
+from slung_env.sensing.load_estimator import _predict_ticks, swing_update, wind_guard
 from slung_env.sensing.navigation import navigation_step
 from slung_env.sensing.pipeline import synthetic_measurement
 from slung_env.sim.load import attachment_point
@@ -79,15 +81,20 @@ class BatchConfig(NamedTuple):
     noise_angle: float  # [rad] synthetic detection noise per axis
     hook_offset: np.ndarray  # (3,) [m] body
     camera_offset: np.ndarray  # (3,) [m] body
-    ukf_Q: np.ndarray  # (4, 4) per flight-control period
+    ukf_Q: np.ndarray  # (n, n) per flight-control period; n = 4, or 6 with the wind states
     ukf_R: np.ndarray  # (2, 2) [rad^2]
-    ukf_Wm: np.ndarray  # (9,)
-    ukf_Wc: np.ndarray  # (9,)
+    ukf_Wm: np.ndarray  # (2n+1,)
+    ukf_Wc: np.ndarray  # (2n+1,)
     ukf_scale: float
     ukf_length: float  # [m]
     ukf_gravity: float  # [m/s^2]
     ukf_exact: bool
     ukf_substeps: int
+    ukf_drag_per_mass: float  # [1/m] c / (m + m_line / 2)
+    ukf_wind_decay: float  # exp(-control_period / tau)
+    ukf_wind_bound: float  # [m/s] the reset rule's bound
+    ukf_wind_variance: float  # [(m/s)^2] the wind states' initial variance
+    ukf_wind_gate: float  # NIS above which an update leaves the wind alone
     weight_position: np.ndarray  # (6,) [1/m^2] eq. 67
     weight_velocity: np.ndarray  # (6,) [s^2/m^2]
     weight_control: np.ndarray  # (3,) [1/N^2]
@@ -163,12 +170,14 @@ class BatchState(NamedTuple):
     # sensing (sensing.pipeline.LoadSensing)
     nav_error: np.ndarray  # (3, 3)
     nav_bias: np.ndarray  # (3,)
-    ukf_x: np.ndarray  # (4,)
-    ukf_P: np.ndarray  # (4, 4)
+    ukf_x: np.ndarray  # (n,)
+    ukf_P: np.ndarray  # (n, n)
+    wind_resets: np.ndarray  # () int, resets of the wind states since reset
     snap_time: np.ndarray  # (S,) ring buffer of the UKF after each tick
-    snap_x: np.ndarray  # (S, 4)
-    snap_P: np.ndarray  # (S, 4, 4)
-    snap_acceleration: np.ndarray  # (S, 3)
+    snap_x: np.ndarray  # (S, n)
+    snap_P: np.ndarray  # (S, n, n)
+    snap_acceleration: np.ndarray  # (S, 3) the tick's measured hook acceleration
+    snap_velocity: np.ndarray  # (S, 3) the measured hook velocity at the tick's start
     snap_start: np.ndarray  # () int
     snap_count: np.ndarray  # () int
     pend_capture: np.ndarray  # (M,) [s] frames whose result has not arrived
@@ -191,6 +200,7 @@ class BatchState(NamedTuple):
     obs_load_velocity: np.ndarray  # (3,)
     obs_swing_angles: np.ndarray  # (2,)
     obs_swing_rates: np.ndarray  # (2,)
+    obs_wind_estimate: np.ndarray  # (3,) [m/s], z = 0
     # reward and episode
     cost: np.ndarray  # (3,) eq. 67 running terms at the current truth
     step_cost: np.ndarray  # (3,) the last step's terms (trapezoid times dt)
@@ -411,6 +421,12 @@ def _observe_truth(i, s):
     s.obs_load_velocity[i, :] = s.load_velocity[i]
     s.obs_swing_angles[i, :] = s.swing_angles[i]
     s.obs_swing_rates[i, :] = s.swing_rates[i]
+    T = s.winds.shape[1]
+    s.obs_wind_estimate[i, 0], s.obs_wind_estimate[i, 1] = (
+        s.winds[i, T - 1, 0],
+        s.winds[i, T - 1, 1],
+    )
+    s.obs_wind_estimate[i, 2] = 0.0
 
 
 @njit(cache=True)
@@ -420,9 +436,16 @@ def _snap(i, s, j):
 
 
 @njit(cache=True)
+def _guard(i, s, c, x, P):
+    """The wind states' reset rule on x (n,), P (n, n) in place, counted for env i."""
+    if wind_guard(x, P, c.ukf_wind_bound, c.ukf_wind_variance):
+        s.wind_resets[i] += 1
+
+
+@njit(cache=True)
 def _update(i, s, c, u, attitude, x, P, x_out, P_out):
-    """One camera update of x (4,), P (4, 4) with the unit vector u and the capture-time
-    navigation attitude; returns False if the filter refused it."""
+    """One camera update of x (n,), P (n, n) with the unit vector u and the capture-time
+    navigation attitude, then the wind's reset rule; returns False if the filter refused it."""
     C = np.empty((3, 3))
     quat_to_matrix(attitude, C)
     ok, _ = swing_update(
@@ -437,18 +460,23 @@ def _update(i, s, c, u, attitude, x, P, x_out, P_out):
         c.ukf_Wc,
         c.ukf_scale,
         c.ukf_R,
+        c.ukf_wind_gate,
         x_out,
         P_out,
     )
+    if ok:
+        _guard(i, s, c, x_out, P_out)
     return ok
 
 
 @njit(cache=True)
-def _predict(c, x, P, accelerations, xs, Ps):
-    """The UKF's tick predictions from x (4,), P (4, 4) with `accelerations` (k, 3)."""
+def _predict(c, x, P, accelerations, velocities, xs, Ps):
+    """The UKF's tick predictions from x (n,), P (n, n) with `accelerations` (k, 3) and the
+    hook velocities at the ticks' starts (k, 3)."""
     return _predict_ticks(
-        x.copy(), np.linalg.cholesky(P), accelerations, c.control_period, c.ukf_Q, c.ukf_Wm,
-        c.ukf_Wc, c.ukf_scale, c.ukf_length, c.ukf_gravity, c.ukf_exact, c.ukf_substeps, xs, Ps,
+        x.copy(), np.linalg.cholesky(P), accelerations, velocities, c.control_period, c.ukf_Q,
+        c.ukf_Wm, c.ukf_Wc, c.ukf_scale, c.ukf_length, c.ukf_gravity, c.ukf_exact,
+        c.ukf_substeps, c.ukf_drag_per_mass, c.ukf_wind_decay, xs, Ps,
     )  # fmt: skip
 
 
@@ -462,7 +490,8 @@ def _apply_measurement(i, s, c, capture_time, u, attitude):
         if abs(s.snap_time[i, _snap(i, s, j)] - capture_time) < 1e-9:
             index = j
             break
-    x_new, P_new = np.empty(4), np.empty((4, 4))
+    n = s.ukf_x.shape[1]
+    x_new, P_new = np.empty(n), np.empty((n, n))
     if index < 0:  # older than the history: applied now
         if _update(i, s, c, u, attitude, s.ukf_x[i], s.ukf_P[i], x_new, P_new):
             s.ukf_x[i, :] = x_new
@@ -478,11 +507,12 @@ def _apply_measurement(i, s, c, capture_time, u, attitude):
         s.ukf_x[i, :] = x_new
         s.ukf_P[i, :, :] = P_new
         return STATUS_OK
-    accelerations = np.empty((replay, 3))
+    accelerations, velocities = np.empty((replay, 3)), np.empty((replay, 3))
     for j in range(replay):
         accelerations[j, :] = s.snap_acceleration[i, _snap(i, s, index + 1 + j)]
-    xs, Ps = np.empty((replay, 4)), np.empty((replay, 4, 4))
-    if not _predict(c, x_new, P_new, accelerations, xs, Ps):
+        velocities[j, :] = s.snap_velocity[i, _snap(i, s, index + 1 + j)]
+    xs, Ps = np.empty((replay, n)), np.empty((replay, n, n))
+    if not _predict(c, x_new, P_new, accelerations, velocities, xs, Ps):
         return STATUS_ESTIMATOR
     for j in range(replay):
         slot = _snap(i, s, index + 1 + j)
@@ -530,12 +560,16 @@ def _sense(i, s, c, t0, rng):
         velocity[:] = s.vehicle_velocity[i]
         acceleration[:] = last
         attitude[:] = s.tick_attitude[i, T - 1]
-    measured = np.empty((T, 3))
+    measured, velocities = np.empty((T, 3)), np.empty((T, 3))
     for t in range(T):
         for j in range(3):
             measured[t, j] = accelerations[t, j] + (acceleration[j] - last[j])
-    xs, Ps = np.empty((T, 4)), np.empty((T, 4, 4))
-    if not _predict(c, s.ukf_x[i], s.ukf_P[i], measured, xs, Ps):
+            start = s.hook_velocity_before[i, j] if t == 0 else hv[t - 1, j]
+            velocities[t, j] = start + (velocity[j] - s.vehicle_velocity[i, j])
+    n = s.ukf_x.shape[1]
+    xs, Ps = np.empty((T, n)), np.empty((T, n, n))
+    _guard(i, s, c, s.ukf_x[i], s.ukf_P[i])
+    if not _predict(c, s.ukf_x[i], s.ukf_P[i], measured, velocities, xs, Ps):
         return STATUS_ESTIMATOR
     s.ukf_x[i, :] = xs[T - 1]
     s.ukf_P[i, :, :] = Ps[T - 1]
@@ -548,6 +582,7 @@ def _sense(i, s, c, t0, rng):
         s.snap_x[i, slot, :] = xs[t]
         s.snap_P[i, slot, :, :] = Ps[t]
         s.snap_acceleration[i, slot, :] = measured[t]
+        s.snap_velocity[i, slot, :] = velocities[t]
         s.snap_count[i] += 1
     now = s.truth_time[i]
     horizon = now - c.history
@@ -624,6 +659,11 @@ def _observe_estimate(i, s, c):
         )
     s.obs_swing_angles[i, 0], s.obs_swing_angles[i, 1] = x[0], x[1]
     s.obs_swing_rates[i, 0], s.obs_swing_rates[i, 1] = x[2], x[3]
+    if x.shape[0] > 4:
+        s.obs_wind_estimate[i, 0], s.obs_wind_estimate[i, 1] = x[4], x[5]
+    else:
+        s.obs_wind_estimate[i, 0] = s.obs_wind_estimate[i, 1] = 0.0
+    s.obs_wind_estimate[i, 2] = 0.0
     s.obs_time[i] = s.truth_time[i]
 
 

@@ -26,6 +26,7 @@ from slung_env.observation import (
     VEHICLE_ATTITUDE,
     VEHICLE_POSITION,
     VEHICLE_VELOCITY,
+    WIND_ESTIMATE,
 )
 
 
@@ -73,8 +74,9 @@ class ClosedLoopTrace:
 
 
 def observation(truth: Any) -> dict[str, np.ndarray]:
-    """The error-free observation of a plant's truth (slung_env.observation keys)."""
-    return {
+    """The error-free observation of a plant's truth (slung_env.observation keys); with the
+    wind estimate the true air velocity if the truth has one (`air_velocity`, (3,) NED)."""
+    obs = {
         TIME: np.array([truth.time]),
         VEHICLE_POSITION: np.array(truth.vehicle_position, dtype=np.float64),
         VEHICLE_VELOCITY: np.array(truth.vehicle_velocity, dtype=np.float64),
@@ -83,6 +85,9 @@ def observation(truth: Any) -> dict[str, np.ndarray]:
         LOAD_POSITION: np.array(truth.load_position, dtype=np.float64),
         LOAD_VELOCITY: np.array(truth.load_velocity, dtype=np.float64),
     }
+    if hasattr(truth, "air_velocity"):
+        obs[WIND_ESTIMATE] = np.array(truth.air_velocity, dtype=np.float64)
+    return obs
 
 
 class PlantEpisode:

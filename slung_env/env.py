@@ -27,12 +27,14 @@ from slung_env.observation import (
     VEHICLE_ATTITUDE,
     VEHICLE_POSITION,
     VEHICLE_VELOCITY,
+    WIND_ESTIMATE,
     split_action,
 )
 from slung_env.scene import camera_panel, render_scene
 from slung_env.sensing.camera_sensor import CameraSensor
 from slung_env.sensing.navigation import NavigationErrorParams
 from slung_env.sensing.pipeline import LoadSensing, SensedState, SensingParams
+from slung_env.sensing.wind_prior import line_pull_drag, wind_from_disturbance
 from slung_env.sim.cable import CABLE_LENGTH_RANGE
 from slung_env.sim.lumped_drag import lumped_load_drag
 from slung_env.sim.wind import WindParams
@@ -131,6 +133,7 @@ class SlungLoadEnv(gym.Env):
     | vehicle_attitude | (4,) | unit quaternion body -> NED (-) | - |
     | load_position, load_velocity | (3,) | load estimate (m, m/s) | NED |
     | swing_angles, swing_rates | (2,) | theta_w, phi_w of Sec. 5.1 (rad, rad/s) | - |
+    | wind_estimate | (3,) | horizontal air velocity at the load, z = 0 (m/s) | NED |
     | reference_position | (4, 3) | load reference now, 1, 2, 4 s ahead (m) | NED |
     | reference_velocity | (4, 3) | the same (m/s) | NED |
 
@@ -140,7 +143,10 @@ class SlungLoadEnv(gym.Env):
     (`slung_env.sensing.pipeline`); "synthetic": the same without rendering, the detector's
     geometric output plus pixel noise and drop-outs (fast, for training); "true": the truth (the
     paper's error-free Sec. 7.3). The truth is always in `info["truth"]`, never in the
-    observation otherwise.
+    observation otherwise. `wind_estimate` is the load UKF's wind states (estimated from the
+    load's drag, `slung_env.sensing.load_estimator`; zeros with
+    `LoadEstimatorParams(estimate_wind=False)`), in "true" mode the true air velocity at the
+    load (steady + gust; the steady wind at reset).
 
     ## Rewards
     reward = -(l(t) + l(t + dt)) / 2 * dt with l the running cost of eq. 67 on the TRUE state,
@@ -149,7 +155,11 @@ class SlungLoadEnv(gym.Env):
     step's cost, or -1e6 if that cost is not finite (a simulator failure).
 
     ## Starting State
-    Hovering with the load at rest at the maneuver's first reference point.
+    Hovering with the load at rest at the maneuver's first reference point. In a steady wind
+    the line starts at its static lean (the vehicle upwind, tilted into the wind, its
+    disturbance observer at the steady pull), and the load filter's wind states start from
+    the wind that observer implies (`slung_env.sensing.wind_prior`), as after a hover in that
+    wind.
 
     ## Episode End
     Termination: ground contact of the vehicle or the load (z >= 0), or a non-finite state
@@ -204,6 +214,7 @@ class SlungLoadEnv(gym.Env):
     | detections | of them, those with a detection (count) |
     | detection | (3,) the last applied camera-to-lid unit vector (body frame); zeros before any |
     | compute_time | [s] the compute time charged for this step (`charge_compute_time`) |
+    | wind_resets | resets of the diverged wind estimate since reset (count; 0 in "true" mode) |
 
     ## Version History
     - v0: first version.
@@ -341,6 +352,7 @@ class SlungLoadEnv(gym.Env):
                 SWING_RATES: spaces.Box(-np.inf, np.inf, (2,), np.float64),
                 REFERENCE_POSITION: spaces.Box(-np.inf, np.inf, (LOOKAHEAD.size, 3), np.float64),
                 REFERENCE_VELOCITY: spaces.Box(-np.inf, np.inf, (LOOKAHEAD.size, 3), np.float64),
+                WIND_ESTIMATE: box3,
             }
         )
         high = np.concatenate(
@@ -409,7 +421,7 @@ class SlungLoadEnv(gym.Env):
         self._truth = self._world.reset(self.task.load_reference(0.0).position, seed=world_seed)
         self._kicks = list(self.maneuver.kicks)
         self._apply_kicks()
-        self._sensed = self._sensing.reset(self._truth)
+        self._sensed = self._sensing.reset(self._truth, self._true_wind(), self._wind_prior())
         self._ended = ""
         info = {"task": self.task, "truth": dataclasses.asdict(self._truth), "randomized": drawn}
         return self._observation(self._sensed), info
@@ -433,7 +445,9 @@ class SlungLoadEnv(gym.Env):
             truth = self._truth
         self._truth = truth
         if not failure:
-            self._sensed = self._sensing.after_step(truth, self._world.last_ticks)
+            self._sensed = self._sensing.after_step(
+                truth, self._world.last_ticks, self._true_wind()
+            )
         self._apply_kicks()
         after = self._running_cost(self._truth)
         terms = {k: 0.5 * (before[k] + after[k]) * self.guidance_period for k in before}
@@ -459,6 +473,7 @@ class SlungLoadEnv(gym.Env):
         detection = self._sensed.detection
         info["detection"] = np.zeros(3) if detection is None else np.array(detection)
         info["compute_time"] = self._compute_time  # charged for this step (charge_latency)
+        info["wind_resets"] = self._sensed.wind_resets  # diverged wind estimates reset
         return self._observation(self._sensed), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
@@ -499,6 +514,23 @@ class SlungLoadEnv(gym.Env):
         return truth
 
     # -- pieces -----------------------------------------------------------------------------
+
+    def _wind_prior(self) -> np.ndarray:
+        """The wind (2,) [m/s] the vehicle's own disturbance observer implies at the reset
+        (`slung_env.sensing.wind_prior`): the load filter's first wind estimate."""
+        p = self.world_params
+        return wind_from_disturbance(
+            self._world.disturbance_estimate(), p.vehicle, line_pull_drag(p.load, p.cable)
+        )
+
+    def _true_wind(self) -> np.ndarray | None:
+        """The true air velocity (3,) [m/s] NED at the load, for the "true" mode's wind
+        estimate: the world's last tick's wind (steady + gust, one vector for the whole
+        system), the steady wind before the first step; None in the other modes."""
+        if self.observation_mode != "true":
+            return None
+        world = self._world
+        return world._wind.steady if world.last_ticks is None else world._wind_now
 
     def _apply_kicks(self) -> None:
         while self._kicks and self._kicks[0].time <= self._truth.time + 1e-9:
@@ -544,6 +576,7 @@ class SlungLoadEnv(gym.Env):
             SWING_RATES: np.array(sensed.swing_rates, dtype=np.float64),
             REFERENCE_POSITION: np.asarray(ref.position, dtype=np.float64),
             REFERENCE_VELOCITY: np.asarray(ref.velocity, dtype=np.float64),
+            WIND_ESTIMATE: np.array(sensed.wind_estimate, dtype=np.float64),
         }
 
 

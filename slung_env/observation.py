@@ -14,6 +14,9 @@ The environment's observation is a dict; these are the entries every controller 
 | `load_velocity` | (3,) | m/s | load estimate, NED |
 | `wind_estimate` | (3,) | m/s | estimated air velocity at the load, NED; horizontal (z = 0) |
 
+`wind_estimate` is the load estimator's (sensing.load_estimator), from the load's drag; in the
+"true" observation mode the world's own air velocity.
+
 The action is the vehicle trajectory command that the flight controller tracks (Fig. 7):
 `[position (3), velocity (3), acceleration (3)]` of the vehicle's centre of mass, NED, SI,
 valid at the observation's time; the flight controller holds it over the guidance period,

@@ -51,6 +51,7 @@ from slung_env.observation import (
     VEHICLE_ATTITUDE,
     VEHICLE_POSITION,
     VEHICLE_VELOCITY,
+    WIND_ESTIMATE,
     split_action,
 )
 from slung_env.sensing.load_estimator import LoadEstimator
@@ -72,10 +73,11 @@ _OBSERVED = (
     "load_velocity",
     "swing_angles",
     "swing_rates",
+    "wind_estimate",
 )  # fmt: skip  (SensedState fields, obs_* in BatchState)
 # the keys of a step's info that a reset's info lacks (the truth is in both)
 _STEP_KEYS = ("cost", "saturated", "failure", "cable_tension", "slack", "frames", "detections",
-              "detection", "compute_time")  # fmt: skip
+              "detection", "compute_time", "wind_resets")  # fmt: skip
 _ESTIMATOR_FAILURE = "the load estimator's covariance stopped being positive definite"
 
 
@@ -228,6 +230,7 @@ class SlungLoadVectorEnv(VectorEnv):
             infos = self._add_info(infos, info, i)
         t_new = (s.ticks + self.config.ticks_per_step) * self.config.control_period
         refs = self._step_references(t_new)
+        numba.set_num_threads(self.num_threads)  # this batch's (the setting is per caller)
         bk.step_all(s, self.config, actions, active, *refs, self._wind_rngs, self._sensing_rngs)
         rewards = np.where(active, s.reward, 0.0)
         terminated = active & s.terminated
@@ -274,6 +277,7 @@ class SlungLoadVectorEnv(VectorEnv):
         nav = sensing.navigation
         s.nav_error[i], s.nav_bias[i] = nav.error_state, nav.bias
         s.ukf_x[i], s.ukf_P[i] = sensing.estimator.state, sensing.estimator.covariance
+        s.wind_resets[i] = sensing.estimator.wind_resets
         s.snap_start[i] = s.snap_count[i] = s.pend_count[i] = 0
         s.next_capture[i] = 0.0
         s.frames[i] = s.detections[i] = 0
@@ -324,6 +328,7 @@ class SlungLoadVectorEnv(VectorEnv):
             SWING_RATES: s.obs_swing_rates.copy(),
             REFERENCE_POSITION: ref_position,
             REFERENCE_VELOCITY: ref_velocity,
+            WIND_ESTIMATE: s.obs_wind_estimate.copy(),
         }
 
     # -- info --------------------------------------------------------------------------------
@@ -373,6 +378,7 @@ class SlungLoadVectorEnv(VectorEnv):
             "detections": masked(s.detections),
             "detection": masked(s.detection),
             "compute_time": np.zeros(self.num_envs),
+            "wind_resets": masked(s.wind_resets),
         }
         info: dict[str, Any] = {}
         if not active.any():  # SyncVectorEnv makes a key only when some env has it
@@ -413,6 +419,7 @@ class SlungLoadVectorEnv(VectorEnv):
             "detections": int(s.detections[i]),
             "detection": s.detection[i].copy(),
             "compute_time": 0.0,
+            "wind_resets": int(s.wind_resets[i]),
         }
 
     def _same_step_resets(self, done, observations, infos, failures) -> dict[str, Any]:
@@ -488,6 +495,11 @@ def _config(env: SlungLoadEnv) -> bk.BatchConfig:
         ukf_gravity=estimator.gravity,
         ukf_exact=estimator.model == "exact",
         ukf_substeps=int(estimator.substeps),
+        ukf_drag_per_mass=estimator.drag_per_mass,
+        ukf_wind_decay=estimator.wind_decay(cp),
+        ukf_wind_bound=float(estimator.wind_bound),
+        ukf_wind_variance=float(estimator.initial_wind_sigma**2),
+        ukf_wind_gate=float(estimator.wind_gate),
         weight_position=np.asarray(w.position, dtype=np.float64),
         weight_velocity=np.asarray(w.velocity, dtype=np.float64),
         weight_control=np.asarray(w.control, dtype=np.float64),
@@ -504,6 +516,7 @@ def _allocate(env: SlungLoadEnv, n: int, c: bk.BatchConfig) -> bk.BatchState:
     T, D = c.ticks_per_step, c.delay_ticks
     kicks = max(1, max(len(m.kicks) for m in env.maneuvers))
     history = int(np.ceil(c.history / c.control_period)) + T + 4
+    m = c.ukf_Q.shape[0]  # the UKF's states: 4, or 6 with the wind
     pending = int(np.ceil((c.latency + c.guidance_period) / c.frame_period)) + 2
     shapes: dict[str, tuple] = {
         "xv": (17,), "px": (segments + 1, 3), "pv": (segments + 1, 3), "xl": (14,),
@@ -520,9 +533,10 @@ def _allocate(env: SlungLoadEnv, n: int, c: bk.BatchConfig) -> bk.BatchState:
         "load_position": (3,), "load_velocity": (3,), "load_attitude": (4,),
         "load_rates": (3,), "attachment_position": (3,), "cable_points": (segments + 1, 3),
         "cable_tension": (segments,), "swing_angles": (2,), "swing_rates": (2,),
-        "vehicle_force": (3,), "nav_error": (3, 3), "nav_bias": (3,), "ukf_x": (4,),
-        "ukf_P": (4, 4), "snap_time": (history,), "snap_x": (history, 4),
-        "snap_P": (history, 4, 4), "snap_acceleration": (history, 3),
+        "vehicle_force": (3,), "nav_error": (3, 3), "nav_bias": (3,), "ukf_x": (m,),
+        "ukf_P": (m, m), "snap_time": (history,), "snap_x": (history, m),
+        "snap_P": (history, m, m), "snap_acceleration": (history, 3),
+        "snap_velocity": (history, 3), "obs_wind_estimate": (3,),
         "pend_capture": (pending,), "pend_ready": (pending,), "pend_u": (pending, 3),
         "pend_attitude": (pending, 4), "next_capture": (), "detection": (3,),
         "obs_time": (), "obs_vehicle_position": (3,), "obs_vehicle_velocity": (3,),
@@ -534,7 +548,7 @@ def _allocate(env: SlungLoadEnv, n: int, c: bk.BatchConfig) -> bk.BatchState:
     integers = (
         "substeps", "ticks", "kick_count", "kick_next", "snap_start", "snap_count",
         "pend_count", "frames", "detections", "saturated", "status", "elapsed_steps",
-        "max_steps",
+        "max_steps", "wind_resets",
     )  # fmt: skip
     booleans = ("pend_detected", "terminated", "truncated")
     arrays = {}

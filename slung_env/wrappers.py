@@ -14,6 +14,8 @@ learner-only keys: the load reference's preview over the planners' whole horizon
 ("preview_position" relative to the load reference now, "preview_velocity",
 "preview_acceleration", each (13, 3) at 0, 1, ..., 12 s ahead, read from the Task as the
 planners read it) and "previous_action" (3,), the last normalized action (zero after a reset).
+The env's `wind_estimate` is left out unless asked for (`wind_estimate=True`): the shipped
+policies were trained before the key existed, and their input size is fixed.
 
 `learner_env(env)`: ReferenceOffsetAction + LearnerObservation + FlattenObservation + float32,
 what stable-baselines3 accepts; combine with its VecNormalize for observation/reward
@@ -50,6 +52,7 @@ _POSITIONS = ("vehicle_position", "load_position")  # made relative to the load 
 PREVIEW_TIMES = np.linspace(0.0, 12.0, 13)
 PREVIEW_KEYS = ("preview_position", "preview_velocity", "preview_acceleration")
 PREVIOUS_ACTION = "previous_action"
+WIND_ESTIMATE = "wind_estimate"  # slung_env.observation's key, opt-in for learners
 
 
 # -- the mappings (one implementation each; any leading batch shape) ---------------------------
@@ -137,10 +140,13 @@ def _learner(obs, episode_length, groups, previous_action) -> dict:
     return out
 
 
-def learner_observation_space(space: spaces.Dict) -> spaces.Dict:
+def learner_observation_space(space: spaces.Dict, wind_estimate: bool = False) -> spaces.Dict:
     """The env's observation Dict with the time as a fraction of the episode, Box(0, inf), and
-    the preview and previous-action keys."""
+    the preview and previous-action keys; without `wind_estimate` unless asked (flattening
+    follows this space's keys, so the mapped dict may keep it)."""
     spaces_ = dict(space.spaces)
+    if not wind_estimate:
+        spaces_.pop(WIND_ESTIMATE, None)
     spaces_["time"] = spaces.Box(0.0, np.inf, (1,), np.float64)
     for key in PREVIEW_KEYS:
         spaces_[key] = spaces.Box(-np.inf, np.inf, (PREVIEW_TIMES.size, 3), np.float64)
@@ -207,10 +213,10 @@ class LearnerObservation(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """The learner's observation dict (module docstring): relative positions, the episode's
     fraction, the 12 s reference preview and the previous action (zero after a reset)."""
 
-    def __init__(self, env: gym.Env) -> None:
-        gym.utils.RecordConstructorArgs.__init__(self)
+    def __init__(self, env: gym.Env, wind_estimate: bool = False) -> None:
+        gym.utils.RecordConstructorArgs.__init__(self, wind_estimate=wind_estimate)
         gym.Wrapper.__init__(self, env)
-        self.observation_space = learner_observation_space(env.observation_space)
+        self.observation_space = learner_observation_space(env.observation_space, wind_estimate)
         self._previous = np.zeros(3)
 
     def reset(self, **kwargs: Any):
@@ -231,10 +237,12 @@ def learner_env(
     env: gym.Env,
     scale: float = OFFSET_SCALE,
     damping: DampingGains | Mapping[str, float] | None = None,
+    wind_estimate: bool = False,
 ) -> gym.Env:
     """The env as a learner sees it: 3-D normalized action (an offset on the reference, or on
-    the `damping` law with its gains), the flat float32 learner observation."""
-    learner = LearnerObservation(ReferenceOffsetAction(env, scale, damping))
+    the `damping` law with its gains), the flat float32 learner observation (with the wind
+    estimate if asked)."""
+    learner = LearnerObservation(ReferenceOffsetAction(env, scale, damping), wind_estimate)
     return DtypeObservation(FlattenObservation(learner), np.float32)
 
 
@@ -381,13 +389,13 @@ class VectorLearnerObservation(VectorWrapper):
     episode); `info["final_obs"]` (SAME_STEP) is mapped too, with the Task of the episode it
     ends and the action that ended it."""
 
-    def __init__(self, env: VectorEnv) -> None:
+    def __init__(self, env: VectorEnv, wind_estimate: bool = False) -> None:
         super().__init__(env)
         if not isinstance(env.single_observation_space, spaces.Dict):
             raise ValueError(
                 f"env: expected a Dict single_observation_space, got {env.single_observation_space}"
             )
-        self._learner_space = learner_observation_space(env.single_observation_space)
+        self._learner_space = learner_observation_space(env.single_observation_space, wind_estimate)
         self.single_observation_space = flat_float32_space(self._learner_space)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._tasks = _EnvTasks(env)
@@ -447,7 +455,8 @@ def learner_vector_env(
     env: VectorEnv,
     scale: float = OFFSET_SCALE,
     damping: DampingGains | Mapping[str, float] | None = None,
+    wind_estimate: bool = False,
 ) -> VectorEnv:
     """A vector env of SlungLoadEnvs as a learner sees it: actions (N, 3) in [-1, 1],
     observations (N, D) float32; env i exactly as `learner_env` gives it."""
-    return VectorLearnerObservation(VectorReferenceOffsetAction(env, scale, damping))
+    return VectorLearnerObservation(VectorReferenceOffsetAction(env, scale, damping), wind_estimate)

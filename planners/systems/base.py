@@ -19,6 +19,15 @@ needs `acceleration_jacobians` (the Jacobians of the continuous acceleration). A
 constant mass matrix and forces linear in the input (F = G u) can subclass
 `ConstantMassSystem` and give only the mass matrix, the input matrix and the potential with its
 gradient and Hessian.
+
+Knot forces (optional): a system may name a part of its force, `knot_force(q, v)`, that the
+variational integrator evaluates at the knots x_k and x_{k+1} (at the velocity of its
+velocity map) instead of at the quadrature point, by the trapezoidal rule F_d^- =
+(1 - alpha) dt F(x_k), F_d^+ = alpha dt F(x_{k+1}); `force_derivatives` stays the whole force
+(the continuous dynamics and Euler use it) and `quadrature_force_derivatives` is the rest.
+Such a force keeps q_{k+1}'s equation as it is (a closed-form step stays closed: the slung
+model's wind drag) and makes p_{k+1} implicit in its own knot's force, a small Newton solve,
+second order at alpha = 1/2 (planners.variational). The default: no knot force.
 """
 
 from __future__ import annotations
@@ -74,6 +83,30 @@ class MechanicalSystem(ABC):
     @abstractmethod
     def energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """Total mechanical energy T + V [J]."""
+
+    def knot_force(self, q: np.ndarray, v: np.ndarray) -> ForceDerivatives | None:
+        """The part of `force_derivatives` the VI evaluates at the knots, or None.
+
+        The VI takes it at both ends of a step, at each knot's velocity-map velocity (the
+        trapezoidal rule, planners.variational). It may depend on q and v only (never on u),
+        so it returns (F (nq,), F_q, F_v (nq, nq), F_u = 0 (nq, nu)). None (the default)
+        means the system has none.
+        """
+        return None
+
+    def quadrature_force_derivatives(
+        self, q: np.ndarray, v: np.ndarray, u: np.ndarray
+    ) -> ForceDerivatives:
+        """`force_derivatives` less the knot force: what the VI evaluates at q_alpha.
+
+        The default subtracts `knot_force`; a system with one may override this with an exact
+        expression of the remainder.
+        """
+        f = self.force_derivatives(q, v, u)
+        k = self.knot_force(q, v)
+        if k is None:
+            return f
+        return ForceDerivatives(F=f.F - k.F, F_q=f.F_q - k.F_q, F_v=f.F_v - k.F_v, F_u=f.F_u)
 
     def constraint(self, q: np.ndarray) -> np.ndarray:
         """h(q) : (nc,). Zero on the admissible configurations."""

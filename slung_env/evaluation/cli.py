@@ -42,6 +42,8 @@ def _run_parser(sub) -> argparse.ArgumentParser:
                    help="the heading the wind blows to, degrees from north to east")
     p.add_argument("--turbulence", nargs="+", metavar="LEVEL")
     p.add_argument("--planner-dt", nargs="+", dest="planner_dt", metavar="S|default")
+    p.add_argument("--planner-wind", nargs="+", dest="planner_wind", metavar="on|off",
+                   help="planners plan in the estimated wind (on, their default) or still air")
     p.add_argument("--latency", nargs="+", metavar="off|measured|S")
     p.add_argument("--randomization", nargs="+", metavar="off|mass_length")
     p.add_argument("--duration", type=float, help="shorten every maneuver to this many seconds")

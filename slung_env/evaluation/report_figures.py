@@ -196,23 +196,30 @@ def dt_study(rows: Sequence[Mapping], out: Path) -> list[Part]:
 
 def wind_sweep(rows: Sequence[Mapping], out: Path, name: str) -> list[Part]:
     """The wind sweep: per controller, maneuver, wind speed and direction the tracking error;
-    a figure of the error against the wind speed (mean over seeds and directions)."""
+    a figure of the error against the wind speed (mean over seeds and directions). Planners
+    flown with `planner_wind` false are their own rows, "<name>, still air"."""
     if len({r["wind_speed"] for r in rows}) < 2:
         return []
     points, table_rows = [], []
     for c in ordered_controllers(r["controller"] for r in rows):
-        for maneuver in sorted({r["maneuver"] for r in rows if r["controller"] == c}):
-            mine = select_rows(rows, controller=c, maneuver=maneuver)
-            for speed in sorted({r["wind_speed"] for r in mine}):
-                g = select_rows(mine, wind_speed=speed)
-                rmse, sd, _ = mean_sd(g, "rmse_xy_ft")
-                points.append({"controller": c, "maneuver": maneuver, "wind_speed": speed,
-                               "rmse_ft": rmse, "rmse_ft_sd": sd})  # fmt: skip
-                for direction in sorted({r.get("wind_direction", 0.0) for r in g}):
-                    d = [r for r in g if r.get("wind_direction", 0.0) == direction]
-                    table_rows.append([c, maneuver, f"{speed:g}", f"{direction:g}",
-                                       fmt_mean_sd(d, "rmse_xy_ft"),
-                                       fmt_mean_sd(d, "steady_max_ft"), str(len(d))])  # fmt: skip
+        for still_air in (False, True):  # planners in the estimated wind, then in still air
+            planner = [r for r in rows if r["controller"] == c
+                       and (not r.get("planner_wind", True)) == still_air]  # fmt: skip
+            label = f"{c}, still air" if still_air else c
+            for maneuver in sorted({r["maneuver"] for r in planner}):
+                mine = select_rows(planner, maneuver=maneuver)
+                for speed in sorted({r["wind_speed"] for r in mine}):
+                    g = select_rows(mine, wind_speed=speed)
+                    rmse, sd, _ = mean_sd(g, "rmse_xy_ft")
+                    points.append({"controller": label, "colour_of": c, "still_air": still_air,
+                                   "maneuver": maneuver, "wind_speed": speed, "rmse_ft": rmse,
+                                   "rmse_ft_sd": sd})  # fmt: skip
+                    for direction in sorted({r.get("wind_direction", 0.0) for r in g}):
+                        d = [r for r in g if r.get("wind_direction", 0.0) == direction]
+                        table_rows.append([label, maneuver, f"{speed:g}", f"{direction:g}",
+                                           fmt_mean_sd(d, "rmse_xy_ft"),
+                                           fmt_mean_sd(d, "steady_max_ft"),
+                                           str(len(d))])  # fmt: skip
     file = _figure_name(name, "wind_sweep")
     figures.plot_wind_sweep(points, out / file)
     headers = ["controller", "maneuver", "wind [m/s]", "towards [deg]", "RMSE xy [ft]",

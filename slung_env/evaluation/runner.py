@@ -69,6 +69,8 @@ def _controller_options(spec: EpisodeSpec) -> dict[str, Any]:
     options = dict(spec.controller_options)
     if spec.planner_dt != DEFAULT_DT:
         options["dt"] = float(spec.planner_dt)
+    if not spec.planner_wind:
+        options["wind_model"] = False
     return options
 
 

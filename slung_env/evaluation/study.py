@@ -20,8 +20,11 @@ A study file is TOML (or YAML with PyYAML installed)::
 Conditions (`CONDITIONS`): observation_mode, navigation_errors, wind_speed [m/s],
 wind_direction [deg] in [0, 360] (the heading the wind blows to, from north to east), turbulence,
 planner_dt [s] in [0.01, 1] (the knot spacing of controllers whose constructor takes `dt`;
-"default" keeps theirs, and for the others the axis collapses), latency ("off", "measured": the
-controller's own compute time delays its command, or a fixed number of seconds),
+"default" keeps theirs, and for the others the axis collapses), planner_wind (true: planners
+whose constructor takes `wind_model` plan with the load's drag in the estimated wind, their
+default; false: in still air, the paper's model; for the others the axis collapses), latency
+("off", "measured": the controller's own compute time delays its command, or a fixed number of
+seconds),
 randomization ("off", or "mass_length": the load's mass and the line's length drawn per
 episode, `RANDOMIZATIONS`; the controllers' Task keeps the nominal values).
 
@@ -113,12 +116,14 @@ CONDITIONS: dict[str, tuple[Any, Any]] = {  # name -> (default, validator)
     "wind_direction": (0.0, _wind_direction),
     "turbulence": ("none", choice(TURBULENCE_LEVELS)),
     "planner_dt": (DEFAULT_DT, _planner_dt),
+    "planner_wind": (True, boolean),
     "latency": ("off", _latency),
     "randomization": ("off", choice(tuple(RANDOMIZATIONS))),
 }
 
 
-LATER_FIELDS = {"wind_direction": 0.0}  # EpisodeSpec fields added after runs were stored
+# EpisodeSpec fields added after runs were stored
+LATER_FIELDS = {"wind_direction": 0.0, "planner_wind": True}
 
 
 @dataclass(frozen=True)
@@ -139,6 +144,7 @@ class EpisodeSpec:
     controller_options: Mapping[str, Any] = field(default_factory=dict)
     randomization: str = "off"  # a key of RANDOMIZATIONS
     wind_direction: float = 0.0  # [deg] the heading the wind blows to, from north to east
+    planner_wind: bool = True  # planners with `wind_model`: plan in the estimated wind
 
     @property
     def key(self) -> str:
@@ -201,16 +207,18 @@ class Study:
         }
 
     def block_episodes(self, block: Block) -> list[EpisodeSpec]:
-        """The block's episodes in a fixed order; the dt axis collapses for controllers
-        without a `dt` keyword."""
+        """The block's episodes in a fixed order; the dt and wind-model axes collapse for
+        controllers without a `dt` or `wind_model` keyword."""
         out, seen = [], set()
         axes = [block.conditions[name] for name in CONDITIONS]
         for controller, maneuver, values, seed in itertools.product(
             block.controllers, block.maneuvers, itertools.product(*axes), block.seeds
         ):
             cond = dict(zip(CONDITIONS, values, strict=True))
-            if not _accepts_dt(controller):
+            if not _accepts(controller, "dt"):
                 cond["planner_dt"] = DEFAULT_DT
+            if not _accepts(controller, "wind_model"):
+                cond["planner_wind"] = True
             spec = EpisodeSpec(
                 controller=controller,
                 maneuver=maneuver,
@@ -236,10 +244,11 @@ class Study:
         return out
 
 
-def _accepts_dt(controller: str) -> bool:
+def _accepts(controller: str, keyword: str) -> bool:
+    """Whether the controller's constructor takes `keyword`."""
     cls = available_controllers()[controller].load()
     try:
-        return "dt" in inspect.signature(cls).parameters
+        return keyword in inspect.signature(cls).parameters
     except (TypeError, ValueError):
         return False
 

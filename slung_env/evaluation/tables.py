@@ -16,7 +16,7 @@ import numpy as np
 
 from slung_env.evaluation.document import Table
 from slung_env.evaluation.paper_results import PAPER_RESULTS
-from slung_env.evaluation.study import DEFAULT_DT
+from slung_env.evaluation.study import CONDITIONS, DEFAULT_DT
 from slung_env.evaluation.study import Block as StudyBlock
 
 CONTROLLER_ORDER = ("vi-ddp", "euler-ddp", "ppo", "reference")  # then the others, sorted
@@ -69,6 +69,8 @@ def condition_label(cond: Mapping[str, Any]) -> str:
         parts.append(f"wind {cond['wind_speed']:g} m/s{towards}, {cond['turbulence']} turbulence")
     if cond["planner_dt"] != DEFAULT_DT:
         parts.append(f"planner dt {cond['planner_dt']:g} s")
+    if not cond.get("planner_wind", True):  # rows from before the condition: True
+        parts.append("planner in still air")
     if cond["latency"] != "off":
         parts.append(f"latency {cond['latency']}")
     return ", ".join(parts)
@@ -115,7 +117,9 @@ def comparison_table(rows: Sequence[Mapping], varying: Sequence[str], block: Stu
     headers += [h for h, _ in SUMMARY_COLUMNS] + ["failures / slack events"]
     groups: dict[tuple, list[Mapping]] = defaultdict(list)
     for r in rows:
-        groups[(r["maneuver"], *(r[c] for c in varying), r["controller"])].append(r)
+        # rows stored before a condition existed hold its default
+        values = (r.get(c, CONDITIONS[c][0]) for c in varying)
+        groups[(r["maneuver"], *values, r["controller"])].append(r)
     order = {c: i for i, c in enumerate(ordered_controllers(r["controller"] for r in rows))}
 
     def sort_key(k):

@@ -1,11 +1,15 @@
-"""The paper's vision-based load estimator (Secs. 5.1-5.2): a UKF on the swing angles.
+"""The paper's vision-based load estimator (Secs. 5.1-5.2): a UKF on the swing angles, and on
+the horizontal air velocity that the load's drag reveals.
 
 State and geometry
 ------------------
-x = [theta_w, phi_w, theta_w_dot, phi_w_dot] : (4,) [rad, rad, rad/s, rad/s]. The load sits
+x = [theta_w, phi_w, theta_w_dot, phi_w_dot, w_N, w_E] : (6,) [rad, rad, rad/s, rad/s, m/s,
+m/s], or the paper's first four alone with `LoadEstimatorParams(estimate_wind=False)` (then
+bit for bit the 4-state filter this module had before the wind states). The load sits
 at R_l = R_h + R_ha + L n(theta, phi), n = [sin th cos ph, sin ph, cos th cos ph] (NED, a 2-1
 rotation about the hook; hanging straight down is x = 0), R_h the vehicle's centre of mass,
-R_ha = C r_ha the hook offset rotated to NED.
+R_ha = C r_ha the hook offset rotated to NED. w = (w_N, w_E) is the horizontal air velocity
+at the load, NED (the wind the world blows, steady + gust: one vector for the whole system).
 
 The point L n is the centre of the white lid on top of the bucket: that is what the camera
 sees and what the detector returns (Sec. 5.2), and the line ends there, so `length` defaults
@@ -29,6 +33,58 @@ by c(ph) instead of dividing by it, and drop the velocity products 2 tan(ph) th'
 The hook acceleration is held constant over each `predict` step (dt = the 0.01 s
 flight-control period) and the equations are integrated by RK4 (`substeps` per step),
 compiled with numba over the 2n+1 sigma points.
+
+Drag (the wind states): the load feels the lumped horizontal drag of `sim.lumped_drag`,
+F = c |r| r, r = w - v_load (horizontal), c = 0.0587 kg/m (the bucket plus half the line: the
+same swing moment about the hook). A force on the bob acts like the opposite acceleration of
+the pivot, so the equations above take a - F / m_e for a, with m_e = m + m_line / 2 = 3.985
+kg (the line's weight resists the lean with half of it, as its drag pushes with half: the
+lean of the world's flexible line at 3, 5 and 8 m/s is predicted within 1 % with m_e, 5.5 %
+too large with m alone; test_wind_estimate.py) and v_load = v_hook + L [n_th n_ph] [th', ph']
+(below). The hook's velocity comes from the navigation solution at the step's start and moves
+with the held acceleration over the step (v_hook + a t at the RK4 stages). w is held over a
+step (dt / tau ~ 2e-5) and then decays as a first-order Gauss-Markov process,
+dw = -w / tau dt + noise, discretized exactly: w <- Phi w, Phi = exp(-dt / tau),
+Q_w = sigma_w^2 (1 - Phi^2) I.
+
+Wind parameters (E, see `LoadEstimatorParams`): the benchmark flies steady winds of 0-8 m/s
+and light Dryden turbulence, whose horizontal gusts at the maneuvers' 34 m have sigma_u =
+1.31 m/s and L_u = 164 m (sim.wind), so a correlation time L_u / V = 33 s at 5 m/s airspeed.
+- sigma_w = 5 m/s: the stationary spread of each axis covers the steady winds (8 m/s at
+  1.6 sigma), so that the covariance stays bounded (at 25 (m/s)^2) where the wind is
+  unobservable (calm air: dF/dw = 2 c |r| vanishes).
+- tau = 500 s: with sigma_w it gives the increments 2 sigma_w^2 / tau = 0.10 (m/s)^2/s, those
+  of the light gusts (2 sigma_u^2 V / L_u = 0.10 at 5 m/s): over seconds the estimate may
+  move as much as those gusts do, no more, so it follows the gusts the load feels with a lag
+  of about 10 s and nothing faster; the mean reversion is slow beside it (it pulls a steady
+  estimate about 2 % towards calm).
+- initial sigma 2 m/s (not sigma_w): the drag's information grows with |w|, so strong winds
+  are found in 2-6 s from any start, while a wide prior on a quadratic force lets the first
+  frames (20 deg, 0.3 rad/s of initial swing spread) throw the estimate several m/s off
+  (in calm air up to 2.1-5.2 m/s with 5 m/s, 0.5-0.9 m/s with 2 m/s; test_wind_estimate.py).
+
+Divergence: after every update, and before every predict, a wind estimate that is not finite
+or exceeds `wind_bound` (30 m/s, beyond any sling-load operation) is reset to 0 with its
+initial covariance, its cross-covariances with the swing zeroed and the swing kept
+(`wind_guard`), and counted (`LoadEstimator.wind_resets`, the env's info["wind_resets"]).
+
+Kicks: an impulse the model has not (the maneuvers' kicks set the load's velocity at once)
+shows as innovations far beyond the filter's spread, and the wind, the least known state,
+would take them: a 10 ft/s kick in calm air read as an 8 m/s wind, decaying over tens of
+seconds. An update whose NIS exceeds `wind_gate` (27.6, chi-square 2 dof beyond 1e-6)
+therefore leaves the wind states alone (their gain rows zeroed; the Joseph form keeps P right
+for the gain applied) and the swing states take it, as in the 4-state filter: the wind then
+stays below 1.3 m/s through the hover's kicks, and the lid estimate is the 4-state filter's
+within 0.5 % (test_wind_estimate.py).
+
+Navigation errors and the wind: an accelerometer bias b reads as a force, so the estimate
+settles where c |w^| w^ = c |w| w + m_e b (for a hovering hook): at 5 m/s a 2 mg bias moves
+it by m_e b / (2 c |w|) = 0.13 m/s along the wind, twice that across it; in calm air it reads
+as a wind of up to sqrt(m_e |b| / c) = 1.1 m/s per 2 mg (0.4-1.0 m/s after 10 s for the
+biases of test_wind_estimate.py's seeds: near calm the drag is barely observable, the
+estimate approaches it slowly and, the mean of a wide posterior on a quadratic force, stays
+below it). The tilt error rotates the measurement and the gravity compensation together and
+leaves the wind alone.
 
 Load velocity (Sec. 5.1): dR_l/dt = dR_h/dt + dR_ha/dt + L [n_th n_ph] [th', ph']^T with
     [n_th n_ph] = [[ c(th) c(ph), -s(th) s(ph)],
@@ -57,15 +113,18 @@ Noise defaults (E, see `LoadEstimatorParams`)
   e_px = 1 px (the argmax pixel's quantization and calibration), j = 1 px detector jitter:
   1.04 mrad (14.6 mm at the load).
 - Q: white noise on the two swing accelerations, PSD q = 1e-4 rad^2/s^3, i.e. the swing
-  rate wanders 0.01 rad/s in a second. Bucket drag at 3-5 m/s airspeed is 0.2-0.6 N, i.e.
-  0.004-0.012 rad/s^2 varying with gusts over about a second; the lumped flexible line and
+  rate wanders 0.01 rad/s in a second (the same with and without the wind states). Bucket
+  drag at 3-5 m/s airspeed is 0.2-0.6 N, i.e. 0.004-0.012 rad/s^2 varying with gusts over
+  about a second (without the wind states all of it is noise); the lumped flexible line and
   the lid-vs-centre-of-mass length error add ~3e-4 rad/s^2 at a 0.1 rad swing; the navigation
   acceleration noise (0.005 m/s^2/sqrt(Hz) / L) adds 1e-7 rad^2/s^3. Discretized as the
   integrated white acceleration: Q = q [[dt^3/3 I, dt^2/2 I], [dt^2/2 I, dt I]].
-- P0: 20 deg on the angles (at start the load may hang anywhere in a 20 deg cone) and
-  0.3 rad/s on the rates (a 20 deg swing at omega = sqrt(g/L) = 0.84 rad/s).
+- P0: 20 deg on the angles (at start the load may hang anywhere in a 20 deg cone),
+  0.3 rad/s on the rates (a 20 deg swing at omega = sqrt(g/L) = 0.84 rad/s) and 2 m/s on
+  each wind axis ("Wind parameters" above).
 These defaults pass the Monte Carlo consistency test (NEES, NIS) on truth generated with
-the same Q and R; against the world simulator they are a starting point to tune.
+the same Q and R, with and without the wind states; against the world simulator the filter
+is conservative (docs/sensing.md, "The wind estimate").
 
 Navigation errors bias the estimate (the paper's Fig. 13): a tilt error eps of the attitude
 rotates both the measurement's body -> NED conversion and the INS's gravity compensation by
@@ -73,9 +132,10 @@ the same eps, so the filter sees a consistent world tilted by eps and the lid es
 by L eps x n (for a hanging load L (eps_y, -eps_x): 7.3 cm = 0.24 ft per 0.3 deg). An
 acceleration error b (e.g. accelerometer bias) conflicts with the camera instead and leaves
 on average -0.0385 s^2 x b, 0.8 mm for 2 mg: 1/37 of the L b / g the pendulum alone would
-settle to. (In a real aided INS a horizontal accelerometer bias and the tilt error are
-coupled, the tilt settling near b / g; `navigation` draws them independently.) Both are
-measured in tests/slung_env/test_load_estimator.py.
+settle to (the 4-state filter; with the wind states the bias goes into the wind, above, and
+the lid offset vanishes). (In a real aided INS a horizontal accelerometer bias and the tilt
+error are coupled, the tilt settling near b / g; `navigation` draws them independently.)
+Both are measured in tests/slung_env/test_load_estimator.py.
 """
 
 from __future__ import annotations
@@ -86,13 +146,18 @@ from typing import Any, Literal, get_args
 import numpy as np
 from numba import njit
 
-from slung_env._validation import positive, vector3
+from slung_env._validation import nonnegative, positive, vector3
 from slung_env.frames import quaternion_to_matrix
 from slung_env.sensing.ukf import MerweSigmaPoints, UnscentedKalmanFilter
-from slung_env.units import FT
+from slung_env.sim.cable import CableParams
+from slung_env.sim.lumped_drag import LOAD_DRAG
+from slung_env.units import FT, LB
 
 SwingModel = Literal["exact", "paper"]
-STATE_SIZE = 4
+SWING_SIZE = 4  # theta_w, phi_w and their rates
+WIND_SIZE = 2  # w_N, w_E
+STATE_SIZE = SWING_SIZE  # the 4-state filter's (estimate_wind=False)
+WIND_STATE_SIZE = SWING_SIZE + WIND_SIZE  # the default filter's
 MEASUREMENT_SIZE = 2
 
 
@@ -106,9 +171,8 @@ def _model_flag(model: str) -> bool:
 
 
 @njit(cache=True)
-def _swing_rhs(th, ph, thd, phd, ax, ay, az, length, g, exact):  # pragma: no cover - numba
-    st, ct = np.sin(th), np.cos(th)
-    sp, cp = np.sin(ph), np.cos(ph)
+def _pendulum(st, ct, sp, cp, thd, phd, ax, ay, az, length, g, exact):  # pragma: no cover
+    """(theta'', phi'') of the module docstring from the angles' sines and cosines."""
     forcing_th = ((az - g) * st - ax * ct) / length
     forcing_ph = (ax * st * sp - ay * cp + (az - g) * ct * sp) / length
     if exact:
@@ -121,64 +185,137 @@ def _swing_rhs(th, ph, thd, phd, ax, ay, az, length, g, exact):  # pragma: no co
 
 
 @njit(cache=True)
-def _rk4(x, a, dt, length, g, exact, substeps):  # pragma: no cover - numba
+def _swing_rhs(th, ph, thd, phd, ax, ay, az, length, g, exact):  # pragma: no cover - numba
+    st, ct = np.sin(th), np.cos(th)
+    sp, cp = np.sin(ph), np.cos(ph)
+    return _pendulum(st, ct, sp, cp, thd, phd, ax, ay, az, length, g, exact)
+
+
+@njit(cache=True, inline="always")
+def _wind_rhs(
+    th, ph, thd, phd, ax, ay, az, vn, ve, wn, we, drag_per_mass, length, inv_length, g, exact
+):  # pragma: no cover - numba
+    """`_swing_rhs` with the lumped drag: a -> a - F / m, F / m = (c / m) |r| r,
+    r = w - v_load (horizontal), v_load = v_hook + L [n_th n_ph] [theta', phi'].
+    (One division instead of four: the wind path is new, so it need not repeat the 4-state
+    path's rounding, and it is the filter's cost.)"""
+    st, ct = np.sin(th), np.cos(th)
+    sp, cp = np.sin(ph), np.cos(ph)
+    rn = wn - (vn + length * (ct * cp * thd - st * sp * phd))
+    re = we - (ve + length * (cp * phd))
+    k = drag_per_mass * np.sqrt(rn * rn + re * re)
+    ax, ay, azg = ax - k * rn, ay - k * re, az - g
+    forcing_th = (azg * st - ax * ct) * inv_length
+    forcing_ph = (ax * st * sp - ay * cp + azg * ct * sp) * inv_length
+    if exact:
+        thdd = (forcing_th + 2.0 * sp * thd * phd) / cp
+        phdd = forcing_ph - sp * cp * thd * thd
+    else:
+        thdd = cp * forcing_th
+        phdd = forcing_ph
+    return thdd, phdd
+
+
+@njit(cache=True, inline="always")
+def _stage(
+    th, ph, thd, phd, ax, ay, az, vn, ve, wn, we, drag_per_mass, wind, length, inv_length, g,
+    exact,
+):  # fmt: skip  # pragma: no cover - numba
+    if wind:
+        return _wind_rhs(th, ph, thd, phd, ax, ay, az, vn, ve, wn, we, drag_per_mass, length,
+                         inv_length, g, exact)  # fmt: skip
+    return _swing_rhs(th, ph, thd, phd, ax, ay, az, length, g, exact)
+
+
+@njit(cache=True)
+def _rk4(x, a, v, dt, length, g, exact, substeps, drag_per_mass, decay):  # pragma: no cover
     out = np.empty_like(x)
-    _rk4_into(x, a, dt, length, g, exact, substeps, out)
+    _rk4_into(x, a, v, dt, length, g, exact, substeps, drag_per_mass, decay, out)
     return out
 
 
 @njit(cache=True)
-def _rk4_into(x, a, dt, length, g, exact, substeps, out):  # pragma: no cover - numba
-    """RK4 of the swing states x (N, 4) over dt [s] with the hook acceleration a (3,) held,
-    `substeps` steps; writes out (N, 4)."""
+def _rk4_into(
+    x, a, v, dt, length, g, exact, substeps, drag_per_mass, decay, out
+):  # pragma: no cover - numba
+    """RK4 of the states x (N, 4) or (N, 6) over dt [s]; writes out (same shape).
+
+    The hook acceleration a (3,) [m/s^2] is held, so the hook velocity is v + a t, v (3,)
+    [m/s] at the start (used with the wind states only). With 6 states the swing feels the
+    drag of the wind w = x[:, 4:6] held over dt (dt / tau ~ 1e-5) and w then decays by the
+    Gauss-Markov factor `decay` = exp(-dt / tau); `drag_per_mass` = c / m [1/m]. With 4
+    states the arithmetic is that of the pendulum alone (the 4-state filter's, bit for bit).
+    """
     h = dt / substeps
+    inv_length = 1.0 / length
     ax, ay, az = a[0], a[1], a[2]
+    wind = x.shape[1] > 4
+    vn0, ve0 = v[0], v[1]
     for i in range(x.shape[0]):
         th, ph, thd, phd = x[i, 0], x[i, 1], x[i, 2], x[i, 3]
-        for _ in range(substeps):
-            k1a, k1b = _swing_rhs(th, ph, thd, phd, ax, ay, az, length, g, exact)
-            k2a, k2b = _swing_rhs(
+        wn, we = (x[i, 4], x[i, 5]) if wind else (0.0, 0.0)
+        for step in range(substeps):
+            t0 = step * h
+            v1n, v1e = vn0 + ax * t0, ve0 + ay * t0  # the hook's velocity at the stages
+            v2n, v2e = vn0 + ax * (t0 + 0.5 * h), ve0 + ay * (t0 + 0.5 * h)
+            v4n, v4e = vn0 + ax * (t0 + h), ve0 + ay * (t0 + h)
+            k1a, k1b = _stage(
+                th, ph, thd, phd, ax, ay, az, v1n, v1e, wn, we, drag_per_mass, wind, length,
+                inv_length, g, exact,
+            )  # fmt: skip
+            k2a, k2b = _stage(
                 th + 0.5 * h * thd,
                 ph + 0.5 * h * phd,
                 thd + 0.5 * h * k1a,
                 phd + 0.5 * h * k1b,
-                ax,
-                ay,
-                az,
-                length,
-                g,
+                ax, ay, az, v2n, v2e, wn, we, drag_per_mass, wind, length, inv_length, g,
                 exact,
-            )
-            k3a, k3b = _swing_rhs(
+            )  # fmt: skip
+            k3a, k3b = _stage(
                 th + 0.5 * h * (thd + 0.5 * h * k1a),
                 ph + 0.5 * h * (phd + 0.5 * h * k1b),
                 thd + 0.5 * h * k2a,
                 phd + 0.5 * h * k2b,
-                ax,
-                ay,
-                az,
-                length,
-                g,
+                ax, ay, az, v2n, v2e, wn, we, drag_per_mass, wind, length, inv_length, g,
                 exact,
-            )
-            k4a, k4b = _swing_rhs(
+            )  # fmt: skip
+            k4a, k4b = _stage(
                 th + h * (thd + 0.5 * h * k2a),
                 ph + h * (phd + 0.5 * h * k2b),
                 thd + h * k3a,
                 phd + h * k3b,
-                ax,
-                ay,
-                az,
-                length,
-                g,
+                ax, ay, az, v4n, v4e, wn, we, drag_per_mass, wind, length, inv_length, g,
                 exact,
-            )
+            )  # fmt: skip
             th_new = th + h * thd + h * h / 6.0 * (k1a + k2a + k3a)
             ph_new = ph + h * phd + h * h / 6.0 * (k1b + k2b + k3b)
             thd += h / 6.0 * (k1a + 2.0 * k2a + 2.0 * k3a + k4a)
             phd += h / 6.0 * (k1b + 2.0 * k2b + 2.0 * k3b + k4b)
             th, ph = th_new, ph_new
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = th, ph, thd, phd
+        if wind:
+            out[i, 4], out[i, 5] = decay * wn, decay * we
+
+
+@njit(cache=True)
+def wind_guard(x, P, bound, variance):  # pragma: no cover - numba
+    """The wind states' reset rule, in place: if w = x[4:6] or its variances are not finite,
+    or |w| > bound [m/s], set w = 0, its covariance block to variance [(m/s)^2] I and its
+    cross-covariances to 0 (the swing states are kept). x (n,), P (n, n); returns whether it
+    reset (always False for 4 states)."""
+    n = x.shape[0]
+    if n <= 4:
+        return False
+    wn, we = x[4], x[5]
+    speed = np.sqrt(wn * wn + we * we)
+    if speed <= bound and np.isfinite(P[4, 4]) and np.isfinite(P[5, 5]):
+        return False  # (also False for a NaN speed, which fails <=)
+    x[4] = x[5] = 0.0
+    for i in range(4, n):
+        for j in range(n):
+            P[i, j] = P[j, i] = 0.0
+        P[i, i] = variance
+    return True
 
 
 @njit(cache=True)
@@ -205,12 +342,15 @@ def cholesky_lower(P, L):  # pragma: no cover - numba
 
 @njit(cache=True)
 def _predict_ticks(
-    x, chol, accelerations, dt, Q, Wm, Wc, scale, length, g, exact, substeps, xs, Ps
-):  # pragma: no cover - numba
-    """The UKF predict of `UnscentedKalmanFilter.predict` with the swing model, for every
-    row of accelerations (k, 3), compiled. Writes xs (k, 4) and Ps (k, 4, 4); returns False
-    if a covariance stops being finite or positive definite (the caller then falls back to
-    the checked path, or fails the episode). Allocation-free inside the loop: it runs at the
+    x, chol, accelerations, velocities, dt, Q, Wm, Wc, scale, length, g, exact, substeps,
+    drag_per_mass, decay, xs, Ps,
+):  # fmt: skip  # pragma: no cover - numba
+    """The UKF predict of `UnscentedKalmanFilter.predict` with the process model
+    (`_rk4_into`), for every row of accelerations (k, 3) [m/s^2] and hook velocities at the
+    tick's start (k, 3) [m/s], compiled, for n = x.shape[0] states (4, or 6 with the wind)
+    and 2n + 1 sigma points. Writes xs (k, n) and Ps (k, n, n); returns False if a
+    covariance stops being finite or positive definite (the caller then falls back to the
+    checked path, or fails the episode). Allocation-free inside the loop: it runs at the
     flight-control rate for every env."""
     n = x.shape[0]
     points = 2 * n + 1
@@ -227,17 +367,21 @@ def _predict_ticks(
                 offset = scale * factor[j, i]  # the scaled columns of the factor
                 sigmas[1 + i, j] = mean[j] + offset
                 sigmas[1 + n + i, j] = mean[j] - offset
-        _rk4_into(sigmas, accelerations[k], dt, length, g, exact, substeps, propagated)
+        _rk4_into(sigmas, accelerations[k], velocities[k], dt, length, g, exact, substeps,
+                  drag_per_mass, decay, propagated)  # fmt: skip
         for j in range(n):
             total = 0.0
             for p in range(points):
                 total += Wm[p] * propagated[p, j]
             mean[j] = total
+        for p in range(points):  # the deviations, in place
+            for j in range(n):
+                propagated[p, j] -= mean[j]
         for a in range(n):
             for b in range(a, n):
                 total = 0.0
                 for p in range(points):
-                    total += Wc[p] * (propagated[p, a] - mean[a]) * (propagated[p, b] - mean[b])
+                    total += Wc[p] * propagated[p, a] * propagated[p, b]
                 P[a, b] = P[b, a] = total + 0.5 * (Q[a, b] + Q[b, a])
         if not cholesky_lower(P, factor):
             return False
@@ -272,17 +416,21 @@ def _backward(L, b, out):  # pragma: no cover - numba
 
 @njit(cache=True)
 def swing_update(
-    x, P, u, body_to_ned, hook_offset, camera_offset, length, Wm, Wc, scale, R, x_out, P_out
-):  # pragma: no cover - numba
+    x, P, u, body_to_ned, hook_offset, camera_offset, length, Wm, Wc, scale, R, gate, x_out,
+    P_out,
+):  # fmt: skip  # pragma: no cover - numba
     """`LoadEstimator.update` compiled: the UKF update of the swing state with one camera
     unit vector u (3,) (body), eq. 60 in the tangent chart at u, Joseph form.
 
-    x (4,), P (4, 4) the prior; body_to_ned (3, 3) of the navigation attitude; offsets (3,)
-    [m] body; Wm, Wc, scale of the sigma points; R (2, 2). Writes x_out, P_out; returns
-    (ok, nis); not ok (nothing written) if a covariance is not positive definite or a
-    value not finite. Equal to the generic `UnscentedKalmanFilter.update` (tested).
+    x (n,), P (n, n) the prior (n = 4, or 6 with the wind states, which the camera sees only
+    through their correlation with the swing); body_to_ned (3, 3) of the navigation
+    attitude; offsets (3,) [m] body; Wm, Wc (2n+1,), scale of the sigma points; R (2, 2);
+    gate: with 6 states an update whose NIS exceeds it leaves the wind alone (its gain rows
+    zeroed, `LoadEstimatorParams.wind_gate`). Writes x_out, P_out; returns (ok, nis); not ok
+    (nothing written) if a covariance is not positive definite or a value not finite. Equal
+    to the generic `UnscentedKalmanFilter.update` (tested).
     """
-    n, m = 4, 2
+    n, m = x.shape[0], 2
     chol = np.empty((n, n))
     if not cholesky_lower(P, chol):
         return False, np.nan
@@ -335,6 +483,13 @@ def swing_update(
     _backward(chol_S, tmp, KT)
     K = KT.T  # Pxz S^-1
     y = -z_hat
+    w = np.empty((m, 1))
+    _forward(chol_S, y.reshape(m, 1), w)
+    nis = w[0, 0] ** 2 + w[1, 0] ** 2
+    if n > 4 and nis > gate:  # an impulse the model has not: the wind keeps its prior
+        for i in range(4, n):
+            for j in range(m):
+                K[i, j] = 0.0
     tmp2, HT = np.empty((n, m)), np.empty((n, m))
     _forward(chol, Pxz, tmp2)
     _backward(chol, tmp2, HT)  # P^-1 Pxz
@@ -349,11 +504,9 @@ def swing_update(
     x_new = x + K @ y
     if not np.all(np.isfinite(x_new)):
         return False, np.nan
-    w = np.empty((m, 1))
-    _forward(chol_S, y.reshape(m, 1), w)
     x_out[:] = x_new
     P_out[:, :] = P_new
-    return True, w[0, 0] ** 2 + w[1, 0] ** 2
+    return True, nis
 
 
 def swing_dynamics(
@@ -362,16 +515,31 @@ def swing_dynamics(
     length: float,
     gravity: float,
     model: SwingModel = "exact",
+    hook_velocity: Any = (0.0, 0.0, 0.0),
+    drag_per_mass: float = 0.0,
+    wind_time_constant: float = np.inf,
 ) -> np.ndarray:
-    """Time derivative (4,) of the swing state x : (4,) (module docstring equations).
+    """Time derivative of the state x : (4,) or (6,) (module docstring equations).
 
-    hook_acceleration : (3,) [m/s^2] NED; length [m]; gravity [m/s^2].
+    hook_acceleration : (3,) [m/s^2] NED; length [m]; gravity [m/s^2]. With 6 states (the
+    wind w = x[4:6] [m/s]): hook_velocity (3,) [m/s] NED, drag_per_mass c / m [1/m] and the
+    Gauss-Markov time constant [s] (dw/dt = -w / tau, its mean).
     """
     exact = _model_flag(model)
-    th, ph, thd, phd = np.asarray(x, dtype=np.float64)
+    x = np.asarray(x, dtype=np.float64)
     a = np.asarray(hook_acceleration, dtype=np.float64)
-    thdd, phdd = _swing_rhs(th, ph, thd, phd, a[0], a[1], a[2], float(length), gravity, exact)
-    return np.array([thd, phd, thdd, phdd])
+    th, ph, thd, phd = x[:4]
+    if x.shape == (SWING_SIZE,):
+        thdd, phdd = _swing_rhs(th, ph, thd, phd, a[0], a[1], a[2], float(length), gravity, exact)
+        return np.array([thd, phd, thdd, phdd])
+    if x.shape != (WIND_STATE_SIZE,):
+        raise ValueError(f"x: expected shape (4,) or (6,), got {x.shape}")
+    v = np.asarray(hook_velocity, dtype=np.float64)
+    thdd, phdd = _wind_rhs(
+        th, ph, thd, phd, a[0], a[1], a[2], v[0], v[1], x[4], x[5], float(drag_per_mass),
+        float(length), 1.0 / float(length), gravity, exact,
+    )  # fmt: skip
+    return np.array([thd, phd, thdd, phdd, -x[4] / wind_time_constant, -x[5] / wind_time_constant])
 
 
 def propagate_swing(
@@ -382,18 +550,27 @@ def propagate_swing(
     gravity: float,
     model: SwingModel = "exact",
     substeps: int = 1,
+    hook_velocity: Any = (0.0, 0.0, 0.0),
+    drag_per_mass: float = 0.0,
+    wind_decay: float = 1.0,
 ) -> np.ndarray:
-    """RK4 step(s) of the swing states x : (N, 4) or (4,) over dt [s], a held constant.
+    """RK4 step(s) of the states x : (N, 4), (4,), (N, 6) or (6,) over dt [s], a held.
 
-    This is the filter's process model `fx`; returns the same shape as x.
+    This is the filter's process model `fx`; returns the same shape as x. With 6 states:
+    hook_velocity (3,) [m/s] NED at the step's start, drag_per_mass c / m [1/m], and the
+    wind's Gauss-Markov factor exp(-dt / tau) (`_rk4_into`).
     """
     exact = _model_flag(model)
     if not (isinstance(substeps, int | np.integer) and substeps >= 1):
         raise ValueError(f"substeps: must be an integer >= 1, got {substeps!r}")
     arr = np.asarray(x, dtype=np.float64)
-    batch = np.ascontiguousarray(arr.reshape(-1, STATE_SIZE))
+    if arr.shape[-1:] not in ((SWING_SIZE,), (WIND_STATE_SIZE,)):
+        raise ValueError(f"x: expected shape (..., 4) or (..., 6), got {arr.shape}")
+    batch = np.ascontiguousarray(arr.reshape(-1, arr.shape[-1]))
     a = np.ascontiguousarray(hook_acceleration, dtype=np.float64)
-    out = _rk4(batch, a, float(dt), float(length), float(gravity), exact, int(substeps))
+    v = np.ascontiguousarray(hook_velocity, dtype=np.float64)
+    out = _rk4(batch, a, v, float(dt), float(length), float(gravity), exact, int(substeps),
+               float(drag_per_mass), float(wind_decay))  # fmt: skip
     return out.reshape(arr.shape)
 
 
@@ -495,11 +672,40 @@ class LoadEstimatorParams:
     sigma_beta: float = 2.0
     # E: see sigma_alpha
     sigma_kappa: float = 0.0
+    # the horizontal air velocity w = (w_N, w_E) as states 5-6 (module docstring); False: the
+    # 4-state filter of the paper, bit for bit
+    estimate_wind: bool = True
+    # [kg/m] c of the lumped horizontal drag F = c |r| r at the load; F: sim.lumped_drag
+    # (the bucket plus half the line, 0.0587 kg/m with the defaults)
+    drag: float = LOAD_DRAG
+    # [kg] m, the load's mass; F: 8.4 lb, Sec. 4
+    load_mass: float = 8.4 * LB
+    # [kg] the line's mass; F: 0.025 kg/m x 14.02 m (sim.cable.CableParams). Half its weight
+    # resists the lean as half its drag drives it, so the drag is divided by m + line_mass / 2
+    line_mass: float = CableParams().mass
+    # [s] tau of the Gauss-Markov wind; E: its PSD 2 sigma^2 / tau then matches the increments
+    # of light Dryden turbulence's horizontal gusts (module docstring, "Wind")
+    wind_time_constant: float = 500.0
+    # [m/s] stationary 1 sigma of each wind axis; E: the benchmark's steady winds, 0-8 m/s in
+    # any direction (RMS per axis 3.3 m/s, 8 m/s at 1.6 sigma)
+    wind_sigma: float = 5.0
+    # [m/s] initial 1 sigma of each wind axis; E: = wind_sigma, nothing is known at start
+    initial_wind_sigma: float = 2.0
+    # [m/s] |w| beyond which the wind states are taken as diverged and reset; E: 30 m/s
+    # (58 kn) is far beyond any wind sling loads are flown in (the vehicle's speed limit is 5)
+    wind_bound: float = 30.0
+    # NIS (2 dof) above which an update leaves the wind states alone (an impulse the model
+    # has not, e.g. a kick, is not read as wind); E: chi-square 2 dof beyond 1e-6 (a frame in
+    # a million of the model's own), while a 5 ft/s kick moves the lid up to 14 mrad in a
+    # frame (NIS ~90); inf: no gate (module docstring, "Kicks")
+    wind_gate: float = float(-2.0 * np.log(1e-6))
 
     def __post_init__(self) -> None:
         _model_flag(self.model)
+        if not isinstance(self.estimate_wind, bool | np.bool_):
+            raise ValueError(f"estimate_wind: must be a bool, got {self.estimate_wind!r}")
         try:
-            MerweSigmaPoints(STATE_SIZE, self.sigma_alpha, self.sigma_beta, self.sigma_kappa)
+            MerweSigmaPoints(self.state_size, self.sigma_alpha, self.sigma_beta, self.sigma_kappa)
         except ValueError as error:  # name the field: "alpha: ..." -> "sigma_alpha: ..."
             raise ValueError(f"sigma_{error}") from None
         for name in (
@@ -511,6 +717,20 @@ class LoadEstimatorParams:
             "initial_rate_sigma",
         ):
             positive(name, getattr(self, name))
+        for name, unit in (
+            ("load_mass", "[kg]"),
+            ("wind_time_constant", "[s]"),
+            ("wind_sigma", "[m/s]"),
+            ("initial_wind_sigma", "[m/s]"),
+            ("wind_bound", "[m/s]"),
+        ):
+            positive(name, getattr(self, name), unit)
+        if not (isinstance(self.wind_gate, int | float | np.number) and self.wind_gate > 0):
+            raise ValueError(
+                f"wind_gate: must be a number > 0 (inf: no gate), got {self.wind_gate!r}"
+            )
+        nonnegative("drag", self.drag, "[kg/m]")
+        nonnegative("line_mass", self.line_mass, "[kg]")
         for name in ("pixel_error", "detector_jitter"):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
@@ -521,6 +741,16 @@ class LoadEstimatorParams:
             value = getattr(self, name)
             if not (isinstance(value, int | np.integer) and value >= 1):
                 raise ValueError(f"{name}: must be an integer >= 1, got {value!r}")
+
+    @property
+    def state_size(self) -> int:
+        """n: 6 with the wind states, else 4."""
+        return WIND_STATE_SIZE if self.estimate_wind else SWING_SIZE
+
+    @property
+    def drag_per_mass(self) -> float:
+        """c / (m + m_line / 2) [1/m]: the drag's pivot acceleration per |r| r."""
+        return float(self.drag / (self.load_mass + 0.5 * self.line_mass))
 
     @property
     def measurement_sigma(self) -> float:
@@ -535,32 +765,51 @@ class LoadEstimatorParams:
 
     @property
     def initial_covariance(self) -> np.ndarray:
-        """P0 (4, 4)."""
+        """P0 (n, n)."""
         s = [self.initial_angle_sigma] * 2 + [self.initial_rate_sigma] * 2
+        if self.estimate_wind:
+            s += [self.initial_wind_sigma] * 2
         return np.diag(np.square(s))
 
+    def wind_decay(self, dt: float) -> float:
+        """Phi = exp(-dt / tau) of the Gauss-Markov wind over dt [s]."""
+        return float(np.exp(-positive("dt", dt) / self.wind_time_constant))
+
     def process_covariance(self, dt: float) -> np.ndarray:
-        """Q (4, 4) over dt [s] > 0 for white swing-acceleration noise of PSD q."""
+        """Q (n, n) over dt [s] > 0: white swing-acceleration noise of PSD q, and the wind's
+        exact Gauss-Markov noise sigma_w^2 (1 - Phi^2) I."""
         dt = positive("dt", dt)
         q = self.swing_acceleration_psd
         block = q * np.array([[dt**3 / 3.0, dt**2 / 2.0], [dt**2 / 2.0, dt]])
-        return np.kron(block, np.eye(2))
+        swing = np.kron(block, np.eye(2))
+        if not self.estimate_wind:
+            return swing
+        Q = np.zeros((WIND_STATE_SIZE, WIND_STATE_SIZE))
+        Q[:SWING_SIZE, :SWING_SIZE] = swing
+        variance = self.wind_sigma**2 * -np.expm1(-2.0 * dt / self.wind_time_constant)
+        Q[SWING_SIZE:, SWING_SIZE:] = variance * np.eye(2)  # sigma_w^2 (1 - Phi^2)
+        return Q
 
 
 class LoadEstimator:
-    """The load UKF of Secs. 5.1-5.2, driven by the navigation solution.
+    """The load UKF of Secs. 5.1-5.2, driven by the navigation solution; with
+    `params.estimate_wind` (the default) it also estimates the horizontal air velocity.
 
-    The caller feeds what the vehicle knows: the hook's NED acceleration from the navigation
-    solution at every flight-control step (`predict`), and each processed camera frame with
-    the navigation attitude at that time (`update`). It never sees the truth.
+    The caller feeds what the vehicle knows: the hook's NED acceleration and velocity from the
+    navigation solution at every flight-control step (`predict`), and each processed camera
+    frame with the navigation attitude at that time (`update`). It never sees the truth.
 
     Parameters
     ----------
     params : LoadEstimatorParams
-    x0 : (4,), optional
-        Initial [theta_w, phi_w, theta_w_dot, phi_w_dot]; default hanging at rest (zeros).
-    P0 : (4, 4) SPD, optional
+    x0 : (n,), optional
+        Initial [theta_w, phi_w, theta_w_dot, phi_w_dot] (and [w_N, w_E] with the wind
+        states); default hanging at rest in calm air (zeros).
+    P0 : (n, n) SPD, optional
         Initial covariance; default `params.initial_covariance`.
+
+    `wind_resets` counts the wind states' resets since `reset` (the rule of the module
+    docstring, "Divergence"): non-zero flags an estimate that left its physical bound.
     """
 
     def __init__(
@@ -573,33 +822,45 @@ class LoadEstimator:
         if not isinstance(params, LoadEstimatorParams):
             raise ValueError(f"params: must be a LoadEstimatorParams, got {params!r}")
         self._exact = _model_flag(params.model)
-        self._Q_dt = 0.01  # [s] the dt of filter.Q, recomputed when predict's dt changes
+        self._wind = bool(params.estimate_wind)
+        self.size = n = params.state_size
+        self._Q_dt = 0.01  # [s] the dt of filter.Q and _decay, recomputed when dt changes
+        self._decay = params.wind_decay(self._Q_dt)
         self.filter = UnscentedKalmanFilter(
             fx=self._fx,
             hx=self._hx,
             Q=params.process_covariance(self._Q_dt),
             R=params.measurement_covariance,
-            x0=np.zeros(STATE_SIZE) if x0 is None else x0,
+            x0=np.zeros(n) if x0 is None else x0,
             P0=params.initial_covariance if P0 is None else P0,
-            points=MerweSigmaPoints(
-                STATE_SIZE, params.sigma_alpha, params.sigma_beta, params.sigma_kappa
-            ),
+            points=MerweSigmaPoints(n, params.sigma_alpha, params.sigma_beta, params.sigma_kappa),
         )
         self.updates = 0  # number of camera updates applied since reset
+        self.wind_resets = 0  # resets of the wind states since reset
 
     def reset(self, x0: Any = None, P0: Any = None) -> None:
-        """Restart from x0 : (4,) (default zeros) and P0 : (4, 4) (default the params')."""
+        """Restart from x0 : (n,) (default zeros) and P0 : (n, n) (default the params').
+
+        A diverged wind in x0 is reset (and counted) at the next filter step."""
         self.filter.reset(
-            np.zeros(STATE_SIZE) if x0 is None else x0,
+            np.zeros(self.size) if x0 is None else x0,
             self.params.initial_covariance if P0 is None else P0,
         )
         self.updates = 0
+        self.wind_resets = 0
 
     # -- models handed to the UKF ---------------------------------------------------------
 
-    def _fx(self, sigmas: np.ndarray, dt: float, hook_acceleration: np.ndarray) -> np.ndarray:
+    def _fx(
+        self,
+        sigmas: np.ndarray,
+        dt: float,
+        hook_acceleration: np.ndarray,
+        hook_velocity: np.ndarray,
+    ) -> np.ndarray:
         p = self.params
-        return _rk4(sigmas, hook_acceleration, dt, p.length, p.gravity, self._exact, p.substeps)
+        return _rk4(sigmas, hook_acceleration, hook_velocity, dt, p.length, p.gravity,
+                    self._exact, p.substeps, p.drag_per_mass, self._decay)  # fmt: skip
 
     def _hx(
         self,
@@ -616,56 +877,70 @@ class LoadEstimator:
 
     # -- filter steps ---------------------------------------------------------------------
 
-    def predict(self, acceleration_hook_ned: Any, dt: float) -> None:
+    def _set_period(self, dt: float) -> None:
+        if dt != self._Q_dt:
+            self.filter.Q = self.params.process_covariance(dt)
+            self._decay = self.params.wind_decay(dt)
+            self._Q_dt = dt
+
+    def _guard_wind(self) -> None:
+        """The reset rule (`wind_guard`) on the filter's estimate; counts a reset."""
+        if not self._wind:
+            return
+        f = self.filter
+        x, P = f.x, f.P
+        if wind_guard(x, P, self.params.wind_bound, self.params.initial_wind_sigma**2):
+            f.set_estimate(x, P)
+            self.wind_resets += 1
+
+    def predict(self, acceleration_hook_ned: Any, dt: float, velocity_hook_ned: Any = None) -> None:
         """Propagate over dt [s] > 0 with the hook's acceleration (3,) [m/s^2] NED held.
 
+        velocity_hook_ned : (3,) [m/s] NED, the hook's velocity at the step's start (the
+        drag's relative wind; the wind states only); None: at rest (a hover).
         The hook's acceleration is the navigation acceleration of the centre of mass plus
         C (w' x r_ha + w x (w x r_ha)); with the 0.2 m hook offset the rotational part is
         usually below the navigation noise and the caller may pass the former alone.
         """
         a = np.ascontiguousarray(vector3("acceleration_hook_ned", acceleration_hook_ned))
+        v = np.zeros(3) if velocity_hook_ned is None else velocity_hook_ned
+        v = np.ascontiguousarray(vector3("velocity_hook_ned", v))
         dt = positive("dt", dt)
-        if dt != self._Q_dt:
-            self.filter.Q = self.params.process_covariance(dt)
-            self._Q_dt = dt
-        self.filter.predict(dt, hook_acceleration=a)
+        self._set_period(dt)
+        self._guard_wind()
+        self.filter.predict(dt, hook_acceleration=a, hook_velocity=v)
 
-    def predict_ticks(self, accelerations: Any, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """`predict` for each row of accelerations (k, 3) [m/s^2] over dt [s] each, compiled.
+    def predict_ticks(
+        self, accelerations: Any, dt: float, velocities: Any = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """`predict` for each row of accelerations (k, 3) [m/s^2] and hook velocities at each
+        tick's start (k, 3) [m/s] (None: at rest) over dt [s] each, compiled.
 
-        Returns the state (k, 4) and covariance (k, 4, 4) after every tick; the filter ends
+        Returns the state (k, n) and covariance (k, n, n) after every tick; the filter ends
         at the last. Identical to k calls of `predict` (tested); falls back to them if the
         compiled path meets a non-finite covariance, so the same errors are raised.
         """
         a = np.ascontiguousarray(accelerations, dtype=np.float64)
         if a.ndim != 2 or a.shape[1] != 3 or not np.all(np.isfinite(a)):
             raise ValueError(f"accelerations: expected a finite (k, 3) array, got {a.shape}")
+        v = np.zeros_like(a) if velocities is None else velocities
+        v = np.ascontiguousarray(v, dtype=np.float64)
+        if v.shape != a.shape or not np.all(np.isfinite(v)):
+            raise ValueError(f"velocities: expected a finite {a.shape} array, got {v.shape}")
         dt = positive("dt", dt)
-        if dt != self._Q_dt:
-            self.filter.Q = self.params.process_covariance(dt)
-            self._Q_dt = dt
-        f, p = self.filter, self.params
-        xs = np.empty((a.shape[0], STATE_SIZE))
-        Ps = np.empty((a.shape[0], STATE_SIZE, STATE_SIZE))
+        self._set_period(dt)
+        self._guard_wind()
+        f, p, n = self.filter, self.params, self.size
+        xs = np.empty((a.shape[0], n))
+        Ps = np.empty((a.shape[0], n, n))
         ok = _predict_ticks(
-            f.x,
-            np.linalg.cholesky(f.P),
-            a,
-            dt,
-            f.Q,
-            f.points.Wm,
-            f.points.Wc,
-            f.points._scale,
-            p.length,
-            p.gravity,
-            self._exact,
-            p.substeps,
-            xs,
-            Ps,
-        )
+            f.x, np.linalg.cholesky(f.P), a, v, dt, f.Q, f.points.Wm, f.points.Wc,
+            f.points._scale, p.length, p.gravity, self._exact, p.substeps, p.drag_per_mass,
+            self._decay, xs, Ps,
+        )  # fmt: skip
         if not ok:
             for k, row in enumerate(a):
-                self.predict(row, dt)
+                self.predict(row, dt, v[k])
                 xs[k], Ps[k] = self.filter.x, self.filter.P
             return xs, Ps
         self.filter.reset(xs[-1], Ps[-1])
@@ -690,7 +965,9 @@ class LoadEstimator:
 
         Returns
         -------
-        bool : whether an update was applied.
+        bool : whether an update was applied. Its NIS above `params.wind_gate` leaves the
+        wind states alone (a kick is not wind); a wind estimate it takes beyond
+        `params.wind_bound` is reset (and counted in `wind_resets`).
         """
         if unit_vector_body is None:
             return False
@@ -709,6 +986,8 @@ class LoadEstimator:
         r_hc = vector3("camera_offset", camera_offset)
         self.filter.update(
             np.zeros(MEASUREMENT_SIZE),
+            hold=slice(SWING_SIZE, WIND_STATE_SIZE) if self._wind else None,
+            hold_above=self.params.wind_gate,
             body_to_ned=C,
             hook_offset=r_ha,
             camera_offset=r_hc,
@@ -716,13 +995,14 @@ class LoadEstimator:
             basis=tangent_basis(u),
         )
         self.updates += 1
+        self._guard_wind()
         return True
 
     # -- outputs --------------------------------------------------------------------------
 
     @property
     def state(self) -> np.ndarray:
-        """[theta_w, phi_w, theta_w_dot, phi_w_dot] (4,)."""
+        """[theta_w, phi_w, theta_w_dot, phi_w_dot] (4,), then [w_N, w_E] with the wind."""
         return self.filter.x
 
     @property
@@ -733,11 +1013,21 @@ class LoadEstimator:
     @property
     def swing_rates(self) -> np.ndarray:
         """(theta_w_dot, phi_w_dot) (2,) [rad/s]."""
-        return self.filter.x[2:]
+        return self.filter.x[2:4]
+
+    @property
+    def wind(self) -> np.ndarray:
+        """(w_N, w_E) (2,) [m/s] NED, the horizontal air velocity; zeros without the wind."""
+        return self.filter.x[4:6] if self._wind else np.zeros(2)
+
+    @property
+    def wind_covariance(self) -> np.ndarray:
+        """(2, 2) [(m/s)^2] of the wind; zeros without the wind states."""
+        return self.filter.P[4:6, 4:6] if self._wind else np.zeros((2, 2))
 
     @property
     def covariance(self) -> np.ndarray:
-        """P (4, 4) of the state."""
+        """P (n, n) of the state."""
         return self.filter.P
 
     @property
@@ -772,4 +1062,4 @@ class LoadEstimator:
         r_ha = vector3("hook_offset", hook_offset)
         w = vector3("body_rates", body_rates)
         x = self.filter.x
-        return v_h + C @ np.cross(w, r_ha) + self.params.length * swing_jacobian(x[:2]) @ x[2:]
+        return v_h + C @ np.cross(w, r_ha) + self.params.length * swing_jacobian(x[:2]) @ x[2:4]

@@ -3,14 +3,15 @@
 After every world step (`LoadSensing.after_step`):
 1. the navigation solution samples the truth at the flight-control rate (the hook's
    acceleration and the attitude of every tick, `World.last_ticks`) and adds its errors;
-2. the load UKF predicts at every tick with the navigation's hook acceleration;
+2. the load UKF predicts at every tick with the navigation's hook acceleration and velocity
+   (the velocity sets the relative wind of the load's drag, for the wind states);
 3. a frame is captured every `frame_period` (0.133 s, Sec. 8) at the first step end at or
    after its scheduled time, and its result arrives `latency` (0.133 s, the processing time)
    later: the filter is then rolled back to the capture time, updated with the measurement and
    the navigation attitude of that time, and re-predicted to now with the stored
-   accelerations, so the latency costs freshness, not consistency;
+   accelerations and velocities, so the latency costs freshness, not consistency;
 4. the estimate (navigation solution, swing angles and rates, load position and velocity they
-   imply, covariance) is what the controller observes.
+   imply, covariance, the wind estimate) is what the controller observes.
 
 Measurement modes:
 - "camera": the frame is rendered and searched by the white-disk detector (eqs. 61-63),
@@ -19,7 +20,9 @@ Measurement modes:
   lid, perturbed by `pixel_noise` pixels (for the equidistant lens of eq. 63 a pixel is the
   same angle rho = FOV / width in every direction, so this is isotropic angular noise), lost
   with probability `dropout` or when the lid is out of the field of view;
-- "true": the truth itself (error-free navigation, true load; the paper's Sec. 7.3 and more).
+- "true": the truth itself (error-free navigation, true load; the paper's Sec. 7.3 and more),
+  and as the wind estimate the true air velocity at the load (steady + gust, horizontal),
+  which the caller passes (`true_wind`): the world knows it, the truth record does not.
 """
 
 from __future__ import annotations
@@ -42,6 +45,7 @@ from slung_env.sensing.load_estimator import (
     predicted_unit_vector,
 )
 from slung_env.sensing.navigation import NavigationErrorParams, NavigationSolution
+from slung_env.sensing.wind_prior import WIND_PRIOR_SIGMA
 from slung_env.sim.rigid_body import quat_to_matrix
 
 SensingMode = Literal["camera", "synthetic", "true"]
@@ -143,6 +147,11 @@ class SensedState:
     detection: np.ndarray | None  # the last measured unit vector (body) or None
     frames: int  # frames processed so far
     detections: int  # of which with a detection
+    # (3,) [m/s] NED, z = 0: the UKF's horizontal air velocity (zeros with estimate_wind
+    # False), or in the "true" mode the true one
+    wind_estimate: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    wind_covariance: np.ndarray = field(default_factory=lambda: np.zeros((2, 2)))  # [(m/s)^2]
+    wind_resets: int = 0  # resets of the diverged wind states since reset (LoadEstimator)
 
 
 class LoadSensing:
@@ -170,11 +179,24 @@ class LoadSensing:
         self.navigation = NavigationSolution(nav, rng)
         self.estimator = LoadEstimator(params.estimator)
 
-    def reset(self, truth) -> SensedState:
-        """Start an episode at `truth` (the world's, at t = 0, load hanging at rest)."""
+    def reset(self, truth, true_wind=None, wind_prior=None) -> SensedState:
+        """Start an episode at `truth` (the world's, at t = 0, load hanging at rest);
+        true_wind (3,) [m/s] NED, the air velocity at the load (the "true" mode's wind
+        estimate; None: zeros); wind_prior (2,) [m/s], a first wind estimate from the
+        vehicle's own disturbance observer (`slung_env.sensing.wind_prior`), which starts the
+        filter's wind states with sigma WIND_PRIOR_SIGMA (None: zero, with the filter's
+        initial sigma)."""
         self.navigation.reset(self.rng)
         self.estimator.reset()
-        self._snapshots: deque = deque()  # (time, x, P, acceleration) after each tick
+        e = self.estimator
+        if wind_prior is not None and e.params.estimate_wind:
+            x0, P0 = e.state.copy(), e.covariance.copy()
+            x0[4:6] = wind_prior
+            P0[4:6, 4:6] = WIND_PRIOR_SIGMA**2 * np.eye(2)
+            e.reset(x0, P0)
+        # (time, x, P, acceleration, velocity) after each tick; the hook's acceleration over
+        # the tick and velocity at its start, as the navigation measured them
+        self._snapshots: deque = deque()
         self._pending: list = []  # (capture_time, ready_time, measurement, attitude)
         self._next_capture = 0.0
         self._frames = self._detections = 0
@@ -186,13 +208,14 @@ class LoadSensing:
             truth.vehicle_attitude,
             1e-3,  # [s] a first sample: the error processes start from their stationary draw
         )
-        return self._state(truth)
+        return self._state(truth, true_wind)
 
-    def after_step(self, truth, ticks) -> SensedState:
-        """Fold in one world step: `truth` at its end, `ticks` its per-period samples."""
+    def after_step(self, truth, ticks, true_wind=None) -> SensedState:
+        """Fold in one world step: `truth` at its end, `ticks` its per-period samples;
+        true_wind as in `reset` (the "true" mode's)."""
         p = self.params
         if p.mode == "true":  # the truth is the observation: nothing to sample or filter
-            return self._state(truth)
+            return self._state(truth, true_wind)
         self._period = ticks.period
         accelerations = ticks.hook_acceleration()
         # The navigation errors are sampled once per step (their correlation times are 2 s
@@ -206,9 +229,12 @@ class LoadSensing:
             ticks.period * ticks.times.size,
         )
         measured = accelerations + (nav.acceleration - accelerations[-1])
-        xs, Ps = self.estimator.predict_ticks(measured, ticks.period)
+        # the hook's velocity at each tick's start, with the navigation's velocity error held
+        starts = np.vstack((ticks.hook_velocity_before[None, :], ticks.hook_velocity[:-1]))
+        velocities = starts + (nav.velocity - truth.vehicle_velocity)
+        xs, Ps = self.estimator.predict_ticks(measured, ticks.period, velocities)
         for i, t in enumerate(ticks.times):
-            self._snapshots.append((t, xs[i], Ps[i], measured[i]))
+            self._snapshots.append((t, xs[i], Ps[i], measured[i], velocities[i]))
         self._nav = nav
         horizon = truth.time - 2.0 * (p.latency + p.frame_period)
         while self._snapshots and self._snapshots[0][0] < horizon:
@@ -281,18 +307,22 @@ class LoadSensing:
             f.reset(now_x, now_P)
             return
         replay = snapshots[index + 1 :]
-        t_c, _, _, a_c = snapshots[index]
+        t_c, _, _, a_c, v_c = snapshots[index]
         self._snapshots = deque(snapshots[:index])
-        self._snapshots.append((t_c, f.x.copy(), f.P.copy(), a_c))  # now includes the update
+        self._snapshots.append((t_c, f.x.copy(), f.P.copy(), a_c, v_c))  # with the update
         if replay:
-            accelerations = np.array([a for _, _, _, a in replay])
-            xs, Ps = self.estimator.predict_ticks(accelerations, self._period)
-            for i, (t, _, _, a) in enumerate(replay):
-                self._snapshots.append((t, xs[i], Ps[i], a))
+            accelerations = np.array([s[3] for s in replay])
+            velocities = np.array([s[4] for s in replay])
+            xs, Ps = self.estimator.predict_ticks(accelerations, self._period, velocities)
+            for i, (t, _, _, a, v) in enumerate(replay):
+                self._snapshots.append((t, xs[i], Ps[i], a, v))
 
-    def _state(self, truth) -> SensedState:
+    def _state(self, truth, true_wind=None) -> SensedState:
         nav = self._nav
         if self.params.mode == "true":
+            wind = np.zeros(3)
+            if true_wind is not None:
+                wind[:2] = np.asarray(true_wind, dtype=np.float64)[:2]
             return SensedState(
                 time=truth.time,
                 vehicle_position=truth.vehicle_position.copy(),
@@ -307,8 +337,11 @@ class LoadSensing:
                 detection=None,
                 frames=0,
                 detections=0,
+                wind_estimate=wind,
             )
         e = self.estimator
+        wind = np.zeros(3)
+        wind[:2] = e.wind
         return SensedState(
             time=truth.time,
             vehicle_position=nav.position,
@@ -319,8 +352,11 @@ class LoadSensing:
             load_velocity=e.load_velocity(nav.velocity, nav.attitude, self.hook_offset),
             swing_angles=e.swing_angles.copy(),
             swing_rates=e.swing_rates.copy(),
-            swing_covariance=e.covariance.copy(),
+            swing_covariance=e.covariance[:4, :4].copy(),
             detection=self._last_detection,
             frames=self._frames,
             detections=self._detections,
+            wind_estimate=wind,
+            wind_covariance=e.wind_covariance,
+            wind_resets=e.wind_resets,
         )

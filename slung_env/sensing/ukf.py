@@ -266,6 +266,14 @@ class UnscentedKalmanFilter:
         self.K[:] = np.nan
         self.nis = self.log_likelihood = float("nan")
 
+    def set_estimate(self, x: Any, P: Any) -> None:
+        """Replace the mean x : (n,) and covariance P : (n, n) SPD, keeping the last update's
+        diagnostics (y, S, K, nis, log_likelihood) and the prior / posterior copies (for a
+        correction of part of the state, e.g. a reset of some states)."""
+        n = self.dim_x
+        x, P = finite_array("x", x, (n,)), check_spd("P", P, n).copy()
+        self._x, self._P, self._chol = x, P, np.linalg.cholesky(P)
+
     # -- filter steps ---------------------------------------------------------------------
 
     def predict(self, dt: float, Q: Any = None, **fx_args: Any) -> None:
@@ -290,12 +298,21 @@ class UnscentedKalmanFilter:
         self._x, self._P, self._chol = x, P, chol
         self.x_prior, self.P_prior = x.copy(), P.copy()
 
-    def update(self, z: Any, R: Any = None, **hx_args: Any) -> None:
+    def update(
+        self,
+        z: Any,
+        R: Any = None,
+        hold: slice | None = None,
+        hold_above: float = np.inf,
+        **hx_args: Any,
+    ) -> None:
         """Correct the estimate with the measurement z : (m,) (R : (m, m) to override).
 
-        `z=None` does nothing (no measurement this step). Stores y, S, K, nis and
-        log_likelihood. Raises FilterError (filter unchanged) on a non-finite or indefinite
-        innovation or posterior covariance.
+        `z=None` does nothing (no measurement this step). `hold` (a slice of the state): if
+        the NIS exceeds `hold_above`, those states keep their prior (their gain rows are
+        zeroed; the Joseph form keeps P right for the gain applied). Stores y, S, K (the gain
+        applied), nis and log_likelihood. Raises FilterError (filter unchanged) on a
+        non-finite or indefinite innovation or posterior covariance.
         """
         if z is None:
             return
@@ -320,6 +337,11 @@ class UnscentedKalmanFilter:
         # K = Pxz S^-1 through the Cholesky factor of S
         K = np.linalg.solve(chol_S.T, np.linalg.solve(chol_S, Pxz.T)).T
         y = self.residual_z(z, z_hat)
+        w = np.linalg.solve(chol_S, y)
+        nis = float(w @ w)
+        if hold is not None and nis > hold_above:
+            K = K.copy()
+            K[hold] = 0.0
         # Joseph form with H = Pxz^T P^-1 and R_eff = S - H P H^T (see the module docstring)
         HT = np.linalg.solve(chol.T, np.linalg.solve(chol, Pxz))  # P^-1 Pxz, (n, m)
         H = HT.T
@@ -332,8 +354,7 @@ class UnscentedKalmanFilter:
         x = self._x + K @ y
         if not np.all(np.isfinite(x)):
             raise FilterError(f"update: the posterior mean became non-finite: {x}")
-        w = np.linalg.solve(chol_S, y)
-        self.nis = float(w @ w)
+        self.nis = nis
         log_det = 2.0 * float(np.sum(np.log(np.diag(chol_S))))
         self.log_likelihood = -0.5 * (self.nis + log_det + m * np.log(2.0 * np.pi))
         self._x, self._P, self._chol = x, P, chol_post

@@ -72,7 +72,12 @@ from slung_env.sim.cable import (
     solve_tensions,
     tension_system,
 )
-from slung_env.sim.flight_controller import FC_STATE_SIZE, FlightControllerParams, fc_compute
+from slung_env.sim.flight_controller import (
+    FC_STATE_SIZE,
+    FlightControllerParams,
+    disturbance_estimate,
+    fc_compute,
+)
 from slung_env.sim.load import (
     LOAD_STATE_SIZE,
     P_AXIAL,
@@ -788,6 +793,11 @@ class World:
         pull = below[0] + 0.5 * segment[0] + vehicle_drag
         pull[2] = 0.0
         return nodes, attitude, tensions, pull
+
+    def disturbance_estimate(self) -> np.ndarray:
+        """The flight controller's disturbance observer d_hat (3,) [m/s^2] NED: what the
+        vehicle itself estimates of the unmodelled force on it per unit mass."""
+        return disturbance_estimate(self._xv, self._fc_state, self._pfc)
 
     # -- disturbances -----------------------------------------------------------------------
 

@@ -7,6 +7,7 @@ skip, saying why, when the `acados` extra is not installed.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -25,6 +26,7 @@ from planners.variational import MidpointVI
 from slung_env.controllers import make_controller, missing_requirement
 from slung_env.env import SlungLoadEnv, run_controller
 from slung_env.evaluation.study import parse_block
+from slung_env.sim.lumped_drag import LOAD_DRAG
 from slung_env.units import FT
 
 needs_acados = pytest.mark.skipif(
@@ -111,6 +113,120 @@ def test_the_continuous_model_converges_to_the_vi_ddp_plan(integrator):
                        system.cable_length)  # fmt: skip
 
 
+def windy(system):
+    """The problem's model with the project's load drag in 6.7 m/s of wind (north-west-ish)."""
+    return dataclasses.replace(system, load_drag=LOAD_DRAG, air_velocity=(6.0, -3.0))
+
+
+@needs_acados
+def test_with_drag_acados_on_the_vi_and_vi_ddp_meet_at_the_same_optimum():
+    # The trapezoidal drag in casadi (p_{k+1} by unrolled Newton steps), with the drag and the
+    # wind as runtime parameters: one solver, first solved in still air, then given the wind
+    # (no recompilation), must meet the VI-DDP optimum of the windy model to the no-drag
+    # test's tolerances (measured: cost 2e-15 relative, controls 6e-7 N, states 3e-7)
+    calm, q, v, q_ref, v_ref = problem()
+    system = windy(calm)
+    ddp, cost = converged_vi_ddp(system, q, v, q_ref, v_ref)
+    ocp, still = solve_ocp("vi", "sqp", calm, q, v, q_ref, v_ref)
+    ocp.set_system(system)
+    x0 = ocp.initial_state(q, v)
+    sol = ocp.solve(x0, np.tile(x0, (N + 1, 1)), np.tile(system.trim_force, (N, 1)), q_ref,
+                    v_ref)  # fmt: skip
+    assert sol.status == 0 and still.status == 0
+    assert sol.cost == pytest.approx(ddp.cost, rel=1e-9)
+    assert cost.total(sol.xs, sol.us) == pytest.approx(sol.cost, rel=1e-12)
+    np.testing.assert_allclose(sol.us, ddp.us, atol=2e-4)
+    np.testing.assert_allclose(sol.xs, ddp.xs, atol=2e-4)
+    # the wind changed the plan: the vehicle leans the line into it
+    assert np.max(np.abs(sol.us - still.us)) > 1.0
+
+
+@needs_acados
+@pytest.mark.parametrize("integrator", ["rk4", "irk"])
+def test_with_drag_the_continuous_model_converges_to_the_vi_ddp_plan(integrator):
+    # the continuous drag-forced model against the VI's trapezoidal drag: the
+    # discretizations' difference, second order in the drag as in the rest (measured: 0.015 N
+    # of 665 N for RK4 and IRK, cost 0.034%; in still air 0.032 N, 0.057%; at half and twice
+    # the drag 0.022 / 0.018 N; the VI's first-order knot drag had 0.146 N, 0.080%)
+    calm, q, v, q_ref, v_ref = problem()
+    system = windy(calm)
+    ddp, _ = converged_vi_ddp(system, q, v, q_ref, v_ref)
+    _, sol = solve_ocp(integrator, "sqp", system, q, v, q_ref, v_ref)
+    assert sol.status == 0
+    np.testing.assert_allclose(sol.us, ddp.us, atol=0.05)
+    assert sol.cost == pytest.approx(ddp.cost, rel=1e-3)
+
+
+@needs_acados
+@pytest.mark.parametrize(("dt", "alpha"), [(0.1, 0.5), (0.05, 0.3)])
+def test_the_vi_model_is_the_compiled_step_with_its_trapezoidal_drag(dt, alpha):
+    # casadi's "vi" dynamics (the drag at both knots, p_{k+1} by DRAG_NEWTON_STEPS unrolled
+    # Newton steps) and their Jacobians against the compiled closed form and its
+    # linearization (measured, up to 8.5x the project's drag and 25 m/s of slip: 2e-16 of the
+    # state, 1e-14 of the Jacobians; with 2 Newton steps 2e-9 / 7e-9)
+    import casadi as ca
+
+    x, u, par, dynamics, _, _ = acados_ocp._vi_model(dt, alpha)
+    step = dynamics["disc_dyn_expr"]
+    f = ca.Function("f", [x, u, par], [step, ca.jacobian(step, ca.vertcat(x, u))])
+    rng = np.random.default_rng(3)
+    for drag, wind in ((LOAD_DRAG, (6.0, -3.0)), (0.5, (15.0, 10.0)), (0.0, (0.0, 0.0))):
+        system = SlungLoadPointMass(load_drag=drag, air_velocity=wind)
+        vi = MidpointVI(system, dt, alpha)
+        for _ in range(20):
+            theta, phi = rng.uniform(0.0, 1.0), rng.uniform(0.0, 2 * np.pi)
+            s = [np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)]
+            vehicle = np.array([0.0, 0.0, -30.0])
+            q = np.concatenate([vehicle, vehicle + system.cable_length * np.array(s)])
+            q0, p0 = vi.initial_state(q, rng.normal(0, 4, 6))
+            u0 = system.trim_force + rng.normal(0, 100, 3)
+            x1 = np.concatenate(vi.step(q0, p0, u0))
+            AB = np.hstack(vi.linearize(q0, p0, u0))
+            y, J = (np.array(a) for a in f(np.concatenate([q0, p0]), u0,
+                                           acados_ocp.parameters(system)))  # fmt: skip
+            np.testing.assert_allclose(y.ravel(), x1, rtol=0, atol=1e-13 * np.max(np.abs(x1)))
+            np.testing.assert_allclose(J, AB, rtol=0, atol=1e-12 * np.max(np.abs(AB)))
+
+
+@needs_acados
+def test_in_a_steady_wind_acados_settles_where_vi_ddp_does():
+    # the guidance model as the plant (planners.model_loop) in 5 m/s: the controllers read
+    # the wind every cycle and acados gets it as parameters; the steady load error (mean over
+    # 30-40 s) is VI-DDP's (measured 0.068737 m downwind; acados on the VI 0.068737, on RK4
+    # 0.068721) and not the still-air planner's (1.197 m)
+    from planners.guidance import VIDDPGuidance
+    from planners.model_loop import run_on_model
+    from slung_env.maneuvers import make_maneuver
+
+    system = SlungLoadPointMass(load_drag=LOAD_DRAG, air_velocity=(5.0, 0.0))
+    hover = make_maneuver("hover", kicks=())
+    errors = {}
+    for name, controller in (
+        ("vi-ddp", VIDDPGuidance()),
+        ("vi", acados_guidance.AcadosGuidance(integrator="vi")),
+        ("rk4", acados_guidance.AcadosGuidance()),
+        ("still air", acados_guidance.AcadosGuidance(wind_model=False)),
+    ):
+        trace = run_on_model(controller, hover, system=system, duration=40.0)
+        errors[name] = trace.load_error[trace.window(30.0, 40.0)].mean(axis=0)
+        assert controller.diagnostics["plan_ok"], controller.diagnostics
+    np.testing.assert_allclose(errors["vi"], errors["vi-ddp"], atol=1e-6)
+    np.testing.assert_allclose(errors["rk4"], errors["vi-ddp"], atol=1e-4)
+    assert errors["still air"][0] > 10 * errors["vi-ddp"][0] > 0.5
+
+
+def test_the_solver_digest_carries_the_model_form(monkeypatch):
+    # a cached solver of an older model (four parameters, no drag) must never be loaded: the
+    # model's form is part of the digest that names the cache directory and the model
+    key = SolverKey("vi", N, DT, 0.5, "sqp", 50)
+    before = key.digest()
+    monkeypatch.setattr(acados_ocp, "MODEL_FORM", "another form")
+    assert key.digest() != before
+    assert acados_ocp.PARAMETERS[4:] == ("load_drag", "w_x", "w_y")
+    system = windy(SlungLoadPointMass())
+    np.testing.assert_array_equal(acados_ocp.parameters(system)[4:], [LOAD_DRAG, 6.0, -3.0])
+
+
 @given(
     theta=st.floats(-1.2, 1.2), phi=st.floats(-1.2, 1.2),
     rates=st.lists(st.floats(-2, 2), min_size=2, max_size=2),
@@ -125,19 +241,25 @@ def test_minimal_coordinates_round_trip(theta, phi, rates, vehicle_velocity):
 
 
 @needs_acados
-def test_acados_nmpc_flies_the_hover_like_vi_ddp_in_closed_loop():
-    # true state, the kicked hover for 60 s: RTI with RK4 against VI-DDP (measured: cost
-    # 2,746.9 against 2,744.3, RMS 2.425 ft against 2.424 ft)
+@pytest.mark.parametrize("wind_model", [False, True])
+def test_acados_nmpc_flies_the_hover_like_vi_ddp_in_closed_loop(wind_model):
+    # true state, the kicked hover for 60 s: RTI with RK4 against VI-DDP (measured without
+    # the wind model: cost 2,746.9 against 2,744.3, RMS 2.425 ft against 2.424 ft; with the
+    # load's drag, in the hover's calm air: 2,688.2 against 2,684.6)
     env = SlungLoadEnv("hover", observation_mode="true", duration=60.0)
     costs = {}
     for name in ("vi-ddp", "acados-nmpc"):
-        controller = make_controller(name)
+        controller = make_controller(name, wind_model=wind_model)
         _, rewards, _ = run_controller(env, controller, seed=0, latency="off")
         assert controller.diagnostics["plan_ok"], controller.diagnostics
         costs[name] = -sum(rewards)
-    # docs/guidance.md's figures, deterministic in the true state: to their printed rounding
-    assert costs["acados-nmpc"] == pytest.approx(2746.9, abs=0.05)
-    assert costs["vi-ddp"] == pytest.approx(2744.3, abs=0.05)
+    if not wind_model:
+        # docs/guidance.md's figures (the paper's model, no aerodynamics), deterministic in
+        # the true state: to their printed rounding
+        assert costs["acados-nmpc"] == pytest.approx(2746.9, abs=0.05)
+        assert costs["vi-ddp"] == pytest.approx(2744.3, abs=0.05)
+    else:
+        assert costs["acados-nmpc"] == pytest.approx(costs["vi-ddp"], rel=3e-3)
 
 
 @needs_acados

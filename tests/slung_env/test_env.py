@@ -132,9 +132,9 @@ def test_controllers_through_the_env_reproduce_section_7():
 
 TRUE_LATE = {
     "reference": 12.603975581950,
-    "vi-ddp": 0.016727339318044,
+    "vi-ddp": 0.01722528315725451,
 }  # [ft] max |x error| 75-85 s
-TRUE_RETURNS = {"reference": -21595.101888691, "vi-ddp": -2788.7612382707}
+TRUE_RETURNS = {"reference": -21595.101888691, "vi-ddp": -2728.8294003354363}
 
 
 def test_learner_wrapper_is_accepted_by_stable_baselines3_and_drives_the_command():
@@ -281,7 +281,9 @@ def test_synthetic_sensing_vi_ddp_holds_the_paper_figures():
 
 
 SYNTHETIC_FIGURES = {  # [ft] measured, frames
-    "reference": {"steady": 7.1522080003693, "late": 12.603975581950, "estimate": 0.43317667232189,
+    # the load estimate with the wind states, started from the observer's wind
+    # (0.43317667232189 with estimate_wind=False)
+    "reference": {"steady": 7.1522080003693, "late": 12.603975581950, "estimate": 0.43217935433357,
                   "frames": 677},
     "vi-ddp": {"steady": 0.43270482534998, "late": 0.24591320217419, "estimate": 0.44000002193024,
                "frames": 677},
@@ -293,8 +295,9 @@ SYNTHETIC_FIGURES = {  # [ft] measured, frames
 )
 def test_vi_and_euler_ddp_track_better_than_the_reference_after_the_transient(maneuver, window):
     # Navigation errors on, synthetic camera. Measured horizontal load error RMS after the
-    # transient, reference / VI-DDP / Euler-DDP: way-point 15.5 / 0.36 / 0.40 ft, circle
-    # 6.70 / 0.48 / 0.56 ft (the paper's Figs. 14-17 against 10-11).
+    # transient, reference / VI-DDP / Euler-DDP: way-point 15.5 / 0.40 / 0.44 ft, circle
+    # 6.70 / 0.40 / 0.47 ft (the paper's Figs. 14-17 against 10-11). (Before the wind states
+    # and the planners' drag, issue 14: 0.36 / 0.40 and 0.48 / 0.56 ft.)
     env = SlungLoadEnv(maneuver, observation_mode="synthetic")
     rms = {}
     for name in ("reference", "vi-ddp", "euler-ddp"):
@@ -305,17 +308,17 @@ def test_vi_and_euler_ddp_track_better_than_the_reference_after_the_transient(ma
         w = (t >= window[0]) & (t < window[1])
         rms[name] = float(np.sqrt(np.mean(error[w] ** 2)))
     assert rms == pytest.approx(TRACKING_RMS[maneuver], rel=FIGURE_RTOL)
-    readme = {"waypoint": (15.5, 0.36, 0.40), "circle": (6.7, 0.48, 0.56)}[maneuver]
+    readme = {"waypoint": (15.5, 0.40, 0.44), "circle": (6.7, 0.40, 0.47)}[maneuver]
     assert (round(rms["reference"], 1), round(rms["vi-ddp"], 2), round(rms["euler-ddp"], 2)) == (
         readme
     )
 
 
 TRACKING_RMS = {  # [ft] horizontal load error RMS after the transient, measured
-    "waypoint": {"reference": 15.526950626519, "vi-ddp": 0.35658662855012,
-                 "euler-ddp": 0.40180050691663},
-    "circle": {"reference": 6.7231580771484, "vi-ddp": 0.47553273893079,
-               "euler-ddp": 0.55694604063273},
+    "waypoint": {"reference": 15.526950626519, "vi-ddp": 0.3959721878118037,
+                 "euler-ddp": 0.444126794068287},
+    "circle": {"reference": 6.7231580771484, "vi-ddp": 0.3972894206724302,
+               "euler-ddp": 0.46521671774528556},
 }  # fmt: skip
 
 
@@ -518,15 +521,18 @@ TRACED_GROWTH_MB = 0.5
 # malloc keeps or gives back in arenas: -5.6 to +12.7 MB measured over MEMORY_STEPS. 16 MB
 # still catches a native leak of 7 kB per frame (a leaked frame would be 3 GB).
 MEMORY_NOISE_MB = {"synthetic": 0.5, "camera": 16.0}
-ONE_ENV_NOISE_MB = {"synthetic": 0.5, "camera": 1.4}
+ONE_ENV_NOISE_MB = {"synthetic": 0.5, "camera": 2.3}
 
 
 @pytest.mark.parametrize(
     ("mode", "one_env_mb"),
     [
         ("synthetic", 0.1),  # docs/environment.md 0.1 MB; measured 0.00-0.03 MB
-        # docs/environment.md 9 MB; measured 9.8, 9.8, 9.8 and 8.6 MB
-        pytest.param("camera", 9.2, marks=pytest.mark.slow),
+        # docs/environment.md 6-10 MB; measured 9.8, 9.8, 9.8, 8.6 and 12.8 MB before the wind
+        # states, 6.4, 6.4, 6.4 and 7.1 MB with them, whose traced memory is the same (4.649
+        # against 4.647 MB: the resident set follows malloc's arenas, which the 6-state
+        # filter's allocations leave in another state)
+        pytest.param("camera", 8.1, marks=pytest.mark.slow),
     ],
 )
 def test_memory_figures_one_env_and_flat_over_long_episodes(mode, one_env_mb):
@@ -551,3 +557,49 @@ def test_memory_figures_one_env_and_flat_over_long_episodes(mode, one_env_mb):
     assert abs(figures["traced_growth_mb"]) < TRACED_GROWTH_MB, figures
     assert abs(figures["growth_mb"]) < MEMORY_NOISE_MB[mode], figures
     assert figures["one_env_mb"] == pytest.approx(one_env_mb, abs=ONE_ENV_NOISE_MB[mode]), figures
+
+
+def test_the_wind_estimate_in_every_mode_and_the_wind_resets_in_info():
+    """obs["wind_estimate"] (3,) [m/s] NED, z = 0: in "true" mode the world's air velocity at
+    the load (the steady wind at reset, then the last tick's steady + gust); in "synthetic"
+    and "camera" the load UKF's wind states (zeros with estimate_wind=False).
+    info["wind_resets"] counts the diverged wind estimates reset since reset."""
+    from slung_env.sensing.load_estimator import LoadEstimatorParams
+    from slung_env.sensing.pipeline import SensingParams
+
+    kw = dict(wind_speed=5.0, wind_direction=0.5, turbulence="light", duration=3.0)
+    env = SlungLoadEnv("hover", observation_mode="true", **kw)
+    obs, _ = env.reset(seed=1)
+    np.testing.assert_allclose(obs["wind_estimate"], [5 * np.cos(0.5), 5 * np.sin(0.5), 0.0])
+    hold = np.concatenate([obs["vehicle_position"], np.zeros(6)])
+    for _ in range(5):
+        obs, _, _, _, info = env.step(hold)
+        np.testing.assert_array_equal(obs["wind_estimate"][:2], env._world._wind_now[:2])
+        assert obs["wind_estimate"][2] == 0.0 and info["wind_resets"] == 0
+    assert not np.allclose(obs["wind_estimate"][:2], [5 * np.cos(0.5), 5 * np.sin(0.5)])  # gust
+    for mode in ("synthetic", "camera"):
+        env = SlungLoadEnv("hover", observation_mode=mode, camera_scale=4, **kw)
+        obs, _ = env.reset(seed=1)
+        # the prior: the wind the flight controller's observer implies (sensing.wind_prior)
+        np.testing.assert_allclose(
+            obs["wind_estimate"], [5 * np.cos(0.5), 5 * np.sin(0.5), 0.0], rtol=0, atol=0.05
+        )
+        for _ in range(20):
+            obs, _, _, _, info = env.step(hold)
+        estimator = env._sensing.estimator
+        np.testing.assert_array_equal(obs["wind_estimate"][:2], estimator.wind)
+        assert obs["wind_estimate"][2] == 0.0 and np.linalg.norm(estimator.wind) > 2.0
+        assert info["wind_resets"] == 0
+        # a diverged wind (50 m/s) is reset at the next step and counted in info
+        x = estimator.state
+        x[4:] = [50.0, 0.0]
+        estimator.filter.reset(x, estimator.covariance)
+        obs, _, _, _, info = env.step(hold)
+        assert info["wind_resets"] == 1 and np.linalg.norm(obs["wind_estimate"]) < 10.0
+    four = SensingParams(estimator=LoadEstimatorParams(estimate_wind=False))
+    env = SlungLoadEnv("hover", observation_mode="synthetic", sensing=four, **kw)
+    obs, _ = env.reset(seed=1)
+    for _ in range(5):
+        obs, _, _, _, info = env.step(hold)
+        np.testing.assert_array_equal(obs["wind_estimate"], np.zeros(3))
+        assert info["wind_resets"] == 0

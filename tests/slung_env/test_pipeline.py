@@ -7,6 +7,8 @@ import dataclasses
 import numpy as np
 import pytest
 
+from slung_env.sensing.load_estimator import LoadEstimatorParams
+from slung_env.sensing.navigation import NavigationErrorParams
 from slung_env.sensing.pipeline import LoadSensing, SensingParams
 from slung_env.sim.world import World
 from slung_env.units import FT
@@ -44,7 +46,7 @@ def fly_with_history(params: SensingParams, steps: int = 60, seed: int = 3):
     for _ in range(steps):
         truth = world.step(hold, 0.1)
         state = sensing.after_step(truth, world.last_ticks)
-        for t, x, P, _ in sensing._snapshots:
+        for t, x, P, *_ in sensing._snapshots:
             if t <= truth.time - params.latency + 1e-9:  # every frame up to t has arrived
                 history[round(t, 9)] = (x.copy(), P.copy())
     return sensing, state, history
@@ -86,6 +88,47 @@ def test_true_mode_passes_the_truth():
     _, states = fly(SensingParams(mode="true"), steps=5)
     assert states[-1].frames == 0
     assert np.all(states[-1].swing_covariance == 0.0)
+    np.testing.assert_array_equal(states[-1].wind_estimate, np.zeros(3))  # none passed
+    world = World(seed=1)
+    truth = world.reset(np.array([0.0, 0.0, -20.0]))
+    sensing = LoadSensing(SensingParams(mode="true"), np.zeros(3), np.zeros(3),
+                          np.random.default_rng(0))  # fmt: skip
+    state = sensing.reset(truth, np.array([3.0, -4.0, 0.5]))
+    np.testing.assert_array_equal(state.wind_estimate, [3.0, -4.0, 0.0])  # horizontal
+    assert state.wind_resets == 0
+
+
+def test_the_wind_estimate_and_the_replayed_hook_velocities():
+    """The UKF's wind states reach the sensed state (z = 0); every snapshot keeps the measured
+    hook velocity at its tick's start, which the replay after a late frame re-predicts with
+    (the latency test above holds with them to 1e-12); estimate_wind=False gives zeros."""
+    sensing, states = fly(SensingParams(mode="synthetic"), steps=30)
+    e = sensing.estimator
+    np.testing.assert_array_equal(states[-1].wind_estimate[:2], e.wind)
+    assert states[-1].wind_estimate[2] == 0.0 and np.any(e.wind != 0.0)
+    np.testing.assert_array_equal(states[-1].wind_covariance, e.wind_covariance)
+    assert states[-1].swing_covariance.shape == (4, 4) and states[-1].wind_resets == 0
+    _, x, P, a, v = sensing._snapshots[-1]
+    assert x.shape == (6,) and P.shape == (6, 6) and a.shape == v.shape == (3,)
+    # error-free navigation: the velocities are the world's hook velocities at the ticks' starts
+    world = World(seed=2)
+    truth = world.reset(np.array([0.0, 0.0, -20.0]))
+    vp = world.params.vehicle
+    exact = SensingParams(mode="synthetic", navigation=NavigationErrorParams.error_free())
+    sensing = LoadSensing(exact, vp.hook_offset, vp.camera_offset, np.random.default_rng(2))
+    sensing.reset(truth)
+    for _ in range(3):
+        truth = world.step(np.concatenate([truth.vehicle_position, [1.0, 0.5, 0, 0, 0, 0]]), 0.1)
+        sensing.after_step(truth, world.last_ticks)
+    ticks = world.last_ticks
+    starts = np.vstack([ticks.hook_velocity_before, ticks.hook_velocity[:-1]])
+    np.testing.assert_allclose([s[4] for s in list(sensing._snapshots)[-10:]], starts, atol=1e-12)
+    np.testing.assert_allclose([s[3] for s in list(sensing._snapshots)[-10:]],
+                               ticks.hook_acceleration(), atol=1e-9)  # fmt: skip
+    four, states = fly(SensingParams(mode="synthetic", estimator=LoadEstimatorParams(
+        estimate_wind=False)), steps=30)  # fmt: skip
+    np.testing.assert_array_equal(states[-1].wind_estimate, np.zeros(3))
+    assert four._snapshots[-1][1].shape == (4,)
 
 
 def test_bad_parameters():

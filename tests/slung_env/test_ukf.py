@@ -228,3 +228,23 @@ def test_residual_and_mean_hooks_handle_a_wrapped_angle():
     assert ukf.y[0] == pytest.approx(-0.02, abs=1e-6)
     assert ukf.x[0] == pytest.approx(-np.pi + 0.01 - 0.01, abs=1e-4)  # half-way, wrapped
     assert ukf.nis == pytest.approx(0.02**2 / 2e-4, rel=1e-3)
+
+
+def test_set_estimate_replaces_the_state_and_keeps_the_update_diagnostics():
+    """`set_estimate` (the load UKF's wind reset) swaps x and P, checked as at construction,
+    and leaves the last update's y, S, K, NIS and the prior/posterior copies as they were."""
+    ukf = _make()
+    ukf.predict(0.1)
+    ukf.update(np.zeros(ukf.dim_z))
+    diagnostics = (ukf.y.copy(), ukf.S.copy(), ukf.K.copy(), ukf.nis, ukf.x_post.copy())
+    n = ukf.dim_x
+    ukf.set_estimate(np.arange(n, dtype=float), 2.0 * np.eye(n))
+    np.testing.assert_array_equal(ukf.x, np.arange(n))
+    np.testing.assert_array_equal(ukf.P, 2.0 * np.eye(n))
+    for before, after in zip(diagnostics, (ukf.y, ukf.S, ukf.K, ukf.nis, ukf.x_post), strict=True):
+        np.testing.assert_array_equal(before, after)
+    ukf.predict(0.1)  # the new factor is used: sigma points from 2 I
+    with pytest.raises(ValueError, match="P: must be symmetric positive definite"):
+        ukf.set_estimate(np.zeros(n), -np.eye(n))
+    with pytest.raises(ValueError, match="x: must be finite"):
+        ukf.set_estimate(np.full(n, np.nan), np.eye(n))

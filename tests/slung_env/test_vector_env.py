@@ -10,6 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slung_env.env import DomainRandomization, SlungLoadEnv
+from slung_env.sensing.load_estimator import LoadEstimatorParams
+from slung_env.sensing.pipeline import SensingParams
 from slung_env.sim.world import WorldParams
 from slung_env.vector_env import SlungLoadVectorEnv
 
@@ -100,6 +102,20 @@ CASES = {
     "synthetic, error-free navigation, kicks": dict(
         maneuver="hover", observation_mode="synthetic", navigation_errors=False,
         kicks=None, duration=12.0,
+    ),
+    # the wind estimate acquiring a steady wind (wind_estimate, and the hook velocities the
+    # drag needs, through the rollback and replay), and the true mode's air velocity
+    "synthetic, steady 5 m/s wind and light turbulence": dict(
+        maneuver="waypoint", observation_mode="synthetic", duration=6.0, wind_speed=5.0,
+        wind_direction=-2.0, turbulence="light",
+    ),
+    "true state, wind and turbulence": dict(
+        maneuver="circle", observation_mode="true", duration=2.0, wind_speed=6.0,
+        turbulence="light",
+    ),
+    "synthetic, the 4-state filter": dict(
+        maneuver="hover", observation_mode="synthetic", duration=2.0, wind_speed=5.0,
+        sensing=SensingParams(estimator=LoadEstimatorParams(estimate_wind=False)),
     ),
 }  # fmt: skip
 
@@ -227,3 +243,27 @@ def test_thread_count_is_checked_and_does_not_change_the_numbers():
     np.testing.assert_array_equal(ra, rb)
     with pytest.raises(ValueError, match="num_threads: must be None or an integer in"):
         SlungLoadVectorEnv(2, num_threads=0, **kw)
+
+
+def test_the_batch_resets_a_diverged_wind_as_the_single_env_does():
+    """A wind estimate beyond wind_bound (injected in env 1, 40 m/s) is reset at the next
+    step by both, counted in info["wind_resets"] for that env only; the envs then go on
+    equal (and every wind_estimate with them)."""
+    kw = dict(maneuver="hover", observation_mode="synthetic", duration=3.0, wind_speed=5.0)
+    batch = SlungLoadVectorEnv(3, **kw)
+    sync = SyncVectorEnv([lambda: SlungLoadEnv(**kw) for _ in range(3)])
+    results = [batch.reset(seed=5), sync.reset(seed=5)]
+    rng = np.random.default_rng(5)
+    for step in range(25):
+        if step == 10:
+            estimator = sync.envs[1].unwrapped._sensing.estimator
+            x = estimator.state
+            x[4:] = [40.0, 0.0]
+            estimator.filter.reset(x, estimator.covariance)
+            batch._state.ukf_x[1] = x
+        actions = _policy(results[1][0], rng)
+        results = [batch.step(actions), sync.step(actions)]
+        _compare(results[0], results[1], f"step {step}")
+        expected = [0, 1, 0] if step >= 10 else [0, 0, 0]
+        assert results[0][4]["wind_resets"].tolist() == expected
+    assert np.all(np.abs(results[0][0]["wind_estimate"]) < 10.0)

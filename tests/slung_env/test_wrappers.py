@@ -273,3 +273,26 @@ def test_vector_wrappers_refuse_bad_input():
     boxes = gym.make_vec("Pendulum-v1", num_envs=2, vectorization_mode="sync")
     with pytest.raises(ValueError, match="env: expected a Dict single_observation_space"):
         VectorLearnerObservation(boxes)
+
+
+def test_the_wind_estimate_reaches_learners_only_when_asked():
+    def make():
+        return SlungLoadEnv("hover", observation_mode="synthetic", wind_speed=5.0, duration=3.0)
+
+    plain, windy = learner_env(make()), learner_env(make(), wind_estimate=True)
+    # the shipped policies' input size is fixed: the key is opt-in
+    assert windy.observation_space.shape[0] == plain.observation_space.shape[0] + 3
+    a, _ = plain.reset(seed=4)
+    b, _ = windy.reset(seed=4)
+    for _ in range(20):
+        a, *_ = plain.step(np.zeros(3))
+        b, *_ = windy.step(np.zeros(3))
+    # Flatten orders the keys by name: "wind_estimate" is the last entry
+    np.testing.assert_array_equal(b[:-3], a)
+    raw = (
+        windy.unwrapped._last_observation if hasattr(windy.unwrapped, "_last_observation") else None
+    )
+    assert raw is None or np.allclose(b[-3:], raw["wind_estimate"])
+    assert np.linalg.norm(b[-3:-1]) > 1.0  # the estimate has picked the 5 m/s wind up after 2 s
+    batch = learner_vector_env(SyncVectorEnv([make] * 2), wind_estimate=True)
+    assert batch.single_observation_space.shape == windy.observation_space.shape

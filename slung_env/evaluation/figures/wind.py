@@ -18,9 +18,11 @@ MARKERS = ("o", "s", "^", "D", "v", "P", "X")
 def plot_wind_sweep(points: Sequence[Mapping], path: Path | str) -> Path:
     """RMSE [ft] against wind speed [m/s], one line per controller, one panel per maneuver.
 
-    points : each with `controller`, `maneuver`, `wind_speed` [m/s], `rmse_ft` and
-    `rmse_ft_sd` [ft] (the mean and sd over seeds and wind directions). The error axis is
-    logarithmic: the controllers differ by orders of magnitude.
+    points : each with `controller` (the label), `maneuver`, `wind_speed` [m/s], `rmse_ft` and
+    `rmse_ft_sd` [ft] (the mean and sd over seeds and wind directions), optionally
+    `colour_of` (the controller whose colour the line takes) and `still_air` (a planner flown
+    without its wind model: dashed). The error axis is logarithmic: the controllers differ by
+    orders of magnitude.
     """
     title = "Tracking error against the wind speed (mean ± sd over seeds and directions)"
     points = [p for p in points if np.isfinite(finite_or_nan(p.get("rmse_ft")))]
@@ -37,10 +39,13 @@ def plot_wind_sweep(points: Sequence[Mapping], path: Path | str) -> Path:
             line = sorted((p["wind_speed"], p["rmse_ft"], finite_or_nan(p.get("rmse_ft_sd")))
                           for p in mine if p["controller"] == controller)  # fmt: skip
             speed, rmse, sd = np.array(line, dtype=float).T
+            first = next(p for p in mine if p["controller"] == controller)
             lower = np.minimum(np.nan_to_num(sd), 0.9 * rmse)  # a log axis cannot show <= 0
             ax.errorbar(speed, rmse, yerr=[lower, np.nan_to_num(sd)], capsize=3, lw=1.4, ms=6,
-                        marker=MARKERS[i % len(MARKERS)], color=controller_colour(controller),
-                        label=controller)  # fmt: skip
+                        marker=MARKERS[i % len(MARKERS)], label=controller,
+                        color=controller_colour(first.get("colour_of", controller)),
+                        ls="--" if first.get("still_air") else "-",
+                        mfc="none" if first.get("still_air") else None)  # fmt: skip
         ax.set_title(maneuver)
         ax.set_xlabel("wind speed [m/s]")
         ax.set_yscale("log")

@@ -50,14 +50,17 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
     # the dt study: Euler-DDP's tracking degrades with the knot spacing, VI-DDP's hardly
     dt = {c: [metric("rmse_xy_ft", controller=c, planner_dt=d) for d in (0.05, 0.1, 0.2, 0.3)]
           for c in ("vi-ddp", "euler-ddp")}  # fmt: skip
+    # (measured with the planners' drag model: VI 0.264 / 0.265 / 0.270 / 0.276 ft, Euler
+    # 0.201 / 0.157 / 0.194 / 0.345 ft: Euler's first-order model happens to fly better at
+    # the small spacings, and loses 2.2x of its best by 0.3 s, where the VI stays)
     assert dt["vi-ddp"][-1] < 1.2 * dt["vi-ddp"][0]
     assert dt["euler-ddp"][-1] > 1.5 * dt["euler-ddp"][0]
-    assert all(v < e for v, e in zip(dt["vi-ddp"], dt["euler-ddp"], strict=True))
+    assert dt["vi-ddp"][-1] < dt["euler-ddp"][-1]
     if acados_available():
-        # README and docs/guidance.md: acados' RTI flies VI-DDP's plans, cost 2,974 / 679 / 540
+        # README and docs/guidance.md: acados' RTI flies VI-DDP's plans, cost 2,865 / 673 / 520
         # (the seeded episodes are deterministic: to the printed rounding), within 0.1% of
-        # VI-DDP's on every maneuver (measured 0.07% at most)
-        quoted = {"hover": 2974, "waypoint": 679, "circle": 540}
+        # VI-DDP's on every maneuver (measured 0.03% at most)
+        quoted = {"hover": 2865, "waypoint": 673, "circle": 520}
         for maneuver, cost in quoted.items():
             vi = metric("cost", controller="vi-ddp", maneuver=maneuver, **camera)
             nmpc = metric("cost", controller="acados-nmpc", maneuver=maneuver, **camera)
@@ -65,8 +68,8 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
         # the dt study row: RK4 keeps its accuracy as dt grows, as the VI does
         rk4 = [metric("rmse_xy_ft", controller="acados-nmpc", planner_dt=d)
                for d in (0.05, 0.1, 0.2, 0.3)]  # fmt: skip
-        assert [round(r, 3) for r in rk4] == [0.477, 0.483, 0.495, 0.508]
-        assert all(r < e for r, e in zip(rk4, dt["euler-ddp"], strict=True))
+        assert [round(r, 3) for r in rk4] == [0.264, 0.265, 0.268, 0.272]
+        assert rk4[-1] < dt["euler-ddp"][-1]
     report = open("results/report/report.md").read()
     assert "VI vs Euler: the dt study" in report and "learning_curve_ppo.png" in report
     # run again: the study is done, nothing reruns
