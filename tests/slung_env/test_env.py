@@ -249,8 +249,9 @@ def test_charged_latency_delays_the_command():
 def test_synthetic_sensing_vi_ddp_holds_the_paper_figures():
     # Navigation errors on, the load UKF fed by the camera's geometric output (1 px noise, 2%
     # drop-outs, a frame per 0.133 s with that latency). Scored on the TRUTH (info). Measured:
-    # VI-DDP steady error before the big kick (40-50 s) 0.43 ft (paper, Sec. 7.2: < 2.5 ft),
-    # 0.25 ft left 25-35 s after the 10 ft/s kick; reference follower 12.6 ft; load estimate
+    # VI-DDP steady error before the big kick (40-50 s) 0.54 ft (paper, Sec. 7.2: < 2.5 ft),
+    # 0.17 ft left 25-35 s after the 10 ft/s kick (0.43 and 0.25 ft before the planners' drag
+    # model and the wind states, issue 14); reference follower 12.6 ft; load estimate
     # error RMS 0.44 ft (the navigation's attitude error, Fig. 13); 677 frames in 90 s.
     env = SlungLoadEnv("hover", observation_mode="synthetic")
     out = {}
@@ -273,8 +274,8 @@ def test_synthetic_sensing_vi_ddp_holds_the_paper_figures():
     vi, ref = out["vi-ddp"], out["reference"]
     assert vi["steady"] < 2.5  # the paper's bound
     assert (round(vi["steady"], 2), round(vi["late"], 2), round(ref["late"], 1)) == (
-        0.43,
-        0.25,
+        0.54,
+        0.17,
         12.6,
     )  # docs/environment.md
     assert round(vi["estimate"], 2) == 0.44 and vi["frames"] == 677  # as measured
@@ -285,8 +286,8 @@ SYNTHETIC_FIGURES = {  # [ft] measured, frames
     # (0.43317667232189 with estimate_wind=False)
     "reference": {"steady": 7.1522080003693, "late": 12.603975581950, "estimate": 0.43217935433357,
                   "frames": 677},
-    "vi-ddp": {"steady": 0.43270482534998, "late": 0.24591320217419, "estimate": 0.44000002193024,
-               "frames": 677},
+    "vi-ddp": {"steady": 0.5391123879801257, "late": 0.1657452529127695,
+               "estimate": 0.43909784130884744, "frames": 677},
 }  # fmt: skip
 
 
