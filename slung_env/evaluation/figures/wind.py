@@ -52,5 +52,6 @@ def plot_wind_sweep(points: Sequence[Mapping], path: Path | str) -> Path:
         plain_log_ticks(ax.yaxis)
         ax.grid(alpha=0.3, which="both")
     axes[0][0].set_ylabel("load tracking RMSE xy [ft]")
-    axes[0][-1].legend(fontsize=8, loc="best")
+    for ax in axes[0]:  # each panel names its own lines (a maneuver may lack a controller)
+        ax.legend(fontsize=8, loc="best")
     return save_figure(fig, path)
