@@ -39,8 +39,10 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
         assert costs["vi-ddp"] < costs["ppo"] < costs["reference"], (maneuver, costs)
         assert costs["vi-ddp"] < costs["euler-ddp"], (maneuver, costs)
         # the distilled planner flies like VI-DDP in the camera pipeline it never trained in
-        # (measured 0.999-1.005 of its cost; 2% is the spread of 3 seeds' means)
-        assert costs["distilled"] < 1.02 * costs["vi-ddp"], (maneuver, costs)
+        # (0.999-1.005 of its cost before VI-DDP's wind model; it imitates the still-air
+        # planner, and the drag model took 0.9-3.7 % off VI-DDP's cost: measured 1.043 on
+        # the hover now; 6 % holds that and the 3 seeds' spread)
+        assert costs["distilled"] < 1.06 * costs["vi-ddp"], (maneuver, costs)
     # where planning ahead pays, damping stays >= 4.5x VI-DDP; PPO, its residual, is between
     # (measured: way-point 2,427 against the law's 3,091, circle 3,218 against 3,339)
     for maneuver in ("waypoint", "circle"):

@@ -37,11 +37,16 @@ def _table(directory: Path) -> dict[str, dict]:
 
 
 def _equal_tables(a: dict, b: dict) -> None:
+    """The rows of two runs whose traces are bit for bit the same (checked first): equal, the
+    metrics to a few ulp (numpy's SIMD pairwise sums depend on the arrays' alignment in
+    memory, which differs between processes: CI saw 1 ulp in an RMS)."""
     assert a.keys() == b.keys()
     for key in a:
         for field, value in a[key].items():
             other = b[key][field]
             same = value == other or (value != value and other != other)  # NaN == NaN
+            if not same and isinstance(value, float) and isinstance(other, float):
+                same = abs(value - other) <= 4 * np.spacing(max(abs(value), abs(other)))
             assert same, f"{key} {field}: {value!r} != {other!r}"
 
 
@@ -100,8 +105,8 @@ def test_serial_and_process_backends_give_the_same_results(tmp_path):
     study = parse_study({**study.to_dict(), "duration": 3.0})
     run_study(study, tmp_path / "serial", backend="serial", progress=False)
     run_study(study, tmp_path / "process", backend="process", workers=2, progress=False)
-    _equal_tables(_table(tmp_path / "serial"), _table(tmp_path / "process"))
     _equal_traces(tmp_path / "serial", tmp_path / "process")
+    _equal_tables(_table(tmp_path / "serial"), _table(tmp_path / "process"))
 
 
 def test_ray_backend_gives_the_same_results(tmp_path):
@@ -111,8 +116,8 @@ def test_ray_backend_gives_the_same_results(tmp_path):
                          "duration": 2.0})  # fmt: skip
     run_study(study, tmp_path / "serial", backend="serial", progress=False)
     run_study(study, tmp_path / "ray", backend="ray", workers=2, progress=False)
-    _equal_tables(_table(tmp_path / "serial"), _table(tmp_path / "ray"))
     _equal_traces(tmp_path / "serial", tmp_path / "ray")
+    _equal_tables(_table(tmp_path / "serial"), _table(tmp_path / "ray"))
 
 
 def _run_until_rows(args: list[str], episodes: Path, rows: int) -> subprocess.Popen:
