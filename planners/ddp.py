@@ -382,7 +382,7 @@ def _bound(name: str, value, nu: int) -> np.ndarray:
 # -- compiled passes (generic in nx, nu) ------------------------------------------------------
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def _q_expansion(A, B, Vx, Vxx, lx, lu, lxx, luu, lux, VA, VB, Qx, Qu, Qxx, Quu, Qux):
     """Eq. 51 at one knot: the Q-function's expansion from the next value function (Vx, Vxx)
     and the knot's cost terms; writes Qx, Qu, Qxx, Quu, Qux (VA, VB are scratch)."""
@@ -425,7 +425,7 @@ def _q_expansion(A, B, Vx, Vxx, lx, lu, lxx, luu, lux, VA, VB, Qx, Qu, Qxx, Quu,
                 Qux[i, j] += bmi * VA[m, j]
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def _value_update(Qx, Qu, Qxx, Quu, Qux, kt, Kt, Vx, Vxx, W):
     """The value recursion, exact for any gains (k, K) (the regularized or the box-clamped
     ones): Vx = Qx + K'Quu k + K'Qu + Qux'k; Vxx = Qxx + K'Quu K + K'Qux + Qux'K, symmetrized.
@@ -469,7 +469,7 @@ def _value_update(Qx, Qu, Qxx, Quu, Qux, kt, Kt, Vx, Vxx, W):
     return dv1, dv2
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def _cholesky(H, mu, free, L):
     """L (nu, nu) <- the Cholesky factor of sym(H) + mu I restricted to the rows and columns
     with free[i] (the others untouched). False if that block is not positive definite."""
@@ -493,7 +493,7 @@ def _cholesky(H, mu, free, L):
     return True
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def _cholesky_solve(L, free, b, out):
     """out <- -(L L')^-1 b on the free entries (0 on the others); b, out (nu,)."""
     nu = L.shape[0]
@@ -518,7 +518,7 @@ def _cholesky_solve(L, free, b, out):
         out[i] = -out[i]
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def _backward_pass(As, Bs, lx, lu, lxx, luu, lux, mu, k_out, K_out):
     """Eqs. 49-57 with Q_uu + mu I. Writes k_out (N, nu), K_out (N, nu, nx).
 
@@ -560,7 +560,7 @@ def _backward_pass(As, Bs, lx, lu, lxx, luu, lux, mu, k_out, K_out):
     return 0, dV1, dV2
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def box_qp(H, g, lower, upper, x, free, L, mu=0.0, max_iter=100):
     """min 1/2 x'(H + mu I)x + g'x subject to lower <= x <= upper, by projected Newton
     (Tassa, Mansard and Todorov 2014, Algorithm 3). H (n, n) symmetric positive definite
@@ -628,7 +628,7 @@ def box_qp(H, g, lower, upper, x, free, L, mu=0.0, max_iter=100):
     return 2
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def _qp_value(H, g, x, mu):
     n = g.shape[0]
     total = 0.0
@@ -640,7 +640,7 @@ def _qp_value(H, g, x, mu):
     return total
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def _backward_pass_box(As, Bs, lx, lu, lxx, luu, lux, mu, us, lower, upper, k_out, K_out):
     """The backward pass with the controls boxed, lower <= u <= upper (Tassa et al. 2014):
     at each knot k solves the box QP of the Q-function for the step (lower - u <= k <=
@@ -685,7 +685,7 @@ def _backward_pass_box(As, Bs, lx, lu, lxx, luu, lux, mu, us, lower, upper, k_ou
     return 0, dV1, dV2
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True)
 def _expected_improvement(As, Bs, k, K, lx, lu, us, lower, upper):
     """Eqs. 52-53: dx_{t+1} = A dx_t + B du_t, du_t = k_t + K_t dx_t, dx_0 = 0, with du_t
     cut so that us_t + du_t stays in [lower_t, upper_t] (N, nu) (+-inf: no box; then the cut
