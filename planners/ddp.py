@@ -524,40 +524,8 @@ def _backward_pass(As, Bs, lx, lu, lxx, luu, lux, mu, k_out, K_out):
 
     Returns (status, dV1, dV2): status 0 on success, else 1 + the failing knot.
     """
-    n, nx, nu = Bs.shape[0], Bs.shape[1], Bs.shape[2]
-    Vx = lx[n].copy()
-    Vxx = lxx[n].copy()
-    Qx = np.empty(nx)
-    Qu = np.empty(nu)
-    Qxx = np.empty((nx, nx))
-    Quu = np.empty((nu, nu))
-    Qux = np.empty((nu, nx))
-    VA = np.empty((nx, nx))
-    VB = np.empty((nx, nu))
-    L = np.empty((nu, nu))
-    W = np.empty((nu, nx))
-    free = np.ones(nu, dtype=np.bool_)
-    column = np.empty(nu)
-    solved = np.empty(nu)
-    dV1 = 0.0
-    dV2 = 0.0
-    for t in range(n - 1, -1, -1):
-        _q_expansion(As[t], Bs[t], Vx, Vxx, lx[t], lu[t], lxx[t], luu[t], lux[t], VA, VB,
-                     Qx, Qu, Qxx, Quu, Qux)  # fmt: skip
-        if not _cholesky(Quu, mu, free, L):
-            return 1 + t, 0.0, 0.0
-        # k = -(Q_uu + mu I)^-1 Q_u, K = -(Q_uu + mu I)^-1 Q_ux by triangular solves
-        _cholesky_solve(L, free, Qu, k_out[t])
-        for c in range(nx):
-            for i in range(nu):
-                column[i] = Qux[i, c]
-            _cholesky_solve(L, free, column, solved)
-            for i in range(nu):
-                K_out[t, i, c] = solved[i]
-        dv1, dv2 = _value_update(Qx, Qu, Qxx, Quu, Qux, k_out[t], K_out[t], Vx, Vxx, W)
-        dV1 += dv1
-        dV2 += dv2
-    return 0, dV1, dV2
+    none = np.empty((0, Bs.shape[2]))
+    return _passes(As, Bs, lx, lu, lxx, luu, lux, mu, none, none, none, False, k_out, K_out)
 
 
 @njit(cache=True)
@@ -646,6 +614,13 @@ def _backward_pass_box(As, Bs, lx, lu, lxx, luu, lux, mu, us, lower, upper, k_ou
     at each knot k solves the box QP of the Q-function for the step (lower - u <= k <=
     upper - u, warm-started at the previous k) and K is the free rows' -(Q_uu,ff)^-1 Q_ux,f,
     zero on the rows held at a bound. us, lower, upper (N, nu). Status as `_backward_pass`."""
+    return _passes(As, Bs, lx, lu, lxx, luu, lux, mu, us, lower, upper, True, k_out, K_out)
+
+
+@njit(cache=True)
+def _passes(As, Bs, lx, lu, lxx, luu, lux, mu, us, lower, upper, boxed, k_out, K_out):
+    """Both backward passes: the gains from Q_uu + mu I's Cholesky factor, or (`boxed`) from
+    each knot's box QP, feedback on its free entries only."""
     n, nx, nu = Bs.shape[0], Bs.shape[1], Bs.shape[2]
     Vx = lx[n].copy()
     Vxx = lxx[n].copy()
@@ -668,11 +643,17 @@ def _backward_pass_box(As, Bs, lx, lu, lxx, luu, lux, mu, us, lower, upper, k_ou
     for t in range(n - 1, -1, -1):
         _q_expansion(As[t], Bs[t], Vx, Vxx, lx[t], lu[t], lxx[t], luu[t], lux[t], VA, VB,
                      Qx, Qu, Qxx, Quu, Qux)  # fmt: skip
-        for i in range(nu):
-            low[i] = lower[t, i] - us[t, i]
-            high[i] = upper[t, i] - us[t, i]
-        if box_qp(Quu, Qu, low, high, k_out[t], free, L, mu) == 1:
-            return 1 + t, 0.0, 0.0
+        if boxed:
+            for i in range(nu):
+                low[i] = lower[t, i] - us[t, i]
+                high[i] = upper[t, i] - us[t, i]
+            if box_qp(Quu, Qu, low, high, k_out[t], free, L, mu) == 1:
+                return 1 + t, 0.0, 0.0
+        else:
+            if not _cholesky(Quu, mu, free, L):
+                return 1 + t, 0.0, 0.0
+            # k = -(Q_uu + mu I)^-1 Q_u, K = -(Q_uu + mu I)^-1 Q_ux by triangular solves
+            _cholesky_solve(L, free, Qu, k_out[t])
         for c in range(nx):
             for i in range(nu):
                 column[i] = Qux[i, c]
