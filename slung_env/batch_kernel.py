@@ -4,10 +4,10 @@ The state of the N environments is a structure of arrays, `BatchState` (one arra
 quantity, leading axis = env), and what they share is `BatchConfig`. `step_all` advances every
 active env by one guidance period in one call, in parallel over envs (numba `prange`):
 
-1. the command is saturated as `SlungLoadEnv` does and fed, through the transport delay, to
-   the world: the same compiled physics as `sim.world.World` (`_advance_ticks`), the wind from
-   the same compiled Dryden coefficients and filter (`sim.wind`), drawn from the env's own
-   turbulence generator;
+1. the command is saturated as `SlungLoadEnv` does (`sim.command_limits`) and fed, through
+   the transport delay, to the world: the same compiled physics as `sim.world.World`
+   (`_advance_ticks`), the wind from the same compiled Dryden coefficients and filter
+   (`sim.wind`), drawn from the env's own turbulence generator;
 2. the truth of `World.truth()`, and the maneuver's kicks;
 3. in "synthetic" mode the sensing of `sensing.pipeline.LoadSensing`: the navigation errors
    (`navigation_step`), the load UKF's tick predictions (`_predict_ticks`, 4 states or 6 with
@@ -37,6 +37,7 @@ from numba.core.errors import NumbaTypeSafetyWarning
 from slung_env.sensing.load_estimator import _predict_ticks, swing_update, wind_guard
 from slung_env.sensing.navigation import navigation_step
 from slung_env.sensing.pipeline import synthetic_measurement
+from slung_env.sim.command_limits import saturate_command
 from slung_env.sim.load import attachment_point
 from slung_env.sim.rigid_body import quat_to_matrix
 from slung_env.sim.vehicle import hook_position, hook_velocity
@@ -99,8 +100,9 @@ class BatchConfig(NamedTuple):
     weight_velocity: np.ndarray  # (6,) [s^2/m^2]
     weight_control: np.ndarray  # (3,) [1/N^2]
     trim: np.ndarray  # (3,) [N] nominal trim force
-    velocity_limit: float  # [m/s]
-    acceleration_limit: float  # [m/s^2] horizontal
+    speed_limit: float  # [m/s] sim.command_limits
+    horizontal_acceleration_limit: float  # [m/s^2]
+    vertical_acceleration_limit: float  # [m/s^2]
     position_bound: float  # [m]
 
 
@@ -212,28 +214,6 @@ class BatchState(NamedTuple):
     elapsed_steps: np.ndarray  # () int
     max_steps: np.ndarray  # () int, the TimeLimit (0: none)
     episode_length: np.ndarray  # () [s]
-
-
-@njit(cache=True)
-def _saturate(c, action, command):
-    """`SlungLoadEnv._saturate`: writes command (9,), returns how many limits were hit."""
-    saturated = 0
-    v2 = action[3] * action[3] + action[4] * action[4] + action[5] * action[5]
-    v_norm = math.sqrt(v2)
-    a_norm = math.sqrt(action[6] * action[6] + action[7] * action[7])
-    for j in range(9):
-        command[j] = action[j]
-    if v_norm > c.velocity_limit:
-        for j in range(3, 6):
-            command[j] = action[j] * (c.velocity_limit / v_norm)
-        saturated += 1
-    if a_norm > c.acceleration_limit:
-        for j in range(6, 8):
-            command[j] = action[j] * (c.acceleration_limit / a_norm)
-        saturated += 1
-    for j in range(3):
-        command[j] = min(max(action[j], -c.position_bound), c.position_bound)
-    return saturated
 
 
 @njit(cache=True)
@@ -671,7 +651,14 @@ def _observe_estimate(i, s, c):
 def _step_env(i, s, c, action, ref_vp, ref_vv, ref_lp, ref_lv, wind_rng, sensing_rng):
     """One guidance period of env i (the module docstring's four parts)."""
     command = np.empty(9)
-    s.saturated[i] = _saturate(c, action, command)
+    s.saturated[i] = saturate_command(
+        action,
+        command,
+        c.speed_limit,
+        c.horizontal_acceleration_limit,
+        c.vertical_acceleration_limit,
+        c.position_bound,
+    )
     before = s.cost[i].copy()
     t0 = s.time[i]
     status = _world_step(i, s, c, command, wind_rng)

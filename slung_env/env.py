@@ -36,6 +36,7 @@ from slung_env.sensing.navigation import NavigationErrorParams
 from slung_env.sensing.pipeline import LoadSensing, SensedState, SensingParams
 from slung_env.sensing.wind_prior import line_pull_drag, wind_from_disturbance
 from slung_env.sim.cable import CABLE_LENGTH_RANGE
+from slung_env.sim.command_limits import command_limits
 from slung_env.sim.lumped_drag import lumped_load_drag
 from slung_env.sim.wind import WindParams
 from slung_env.sim.world import SimulationError, Truth, World, WorldParams, physics_substeps
@@ -118,8 +119,10 @@ class SlungLoadEnv(gym.Env):
     ## Action Space
     `Box(9,)` float64: the vehicle's commanded position [m], velocity [m/s] and acceleration
     [m/s^2], NED, valid at the observation's time (the flight controller holds it over the step
-    with its acceleration). Velocity and acceleration beyond the flight controller's limits are
-    saturated and counted in `info["saturated"]`; a non-finite entry raises ValueError.
+    with its acceleration). Velocity and acceleration beyond the flight controller's limits
+    (`Task.command_limits`: speed 5 m/s, horizontal acceleration 4.57 m/s^2, vertical 3.72 m/s^2;
+    `slung_env.sim.command_limits`) are saturated, each limit hit counted in
+    `info["saturated"]`; a non-finite entry raises ValueError.
 
     ## Observation Space
     `Dict` of float64 Boxes (see `slung_env.observation` for the keys controllers share):
@@ -179,8 +182,8 @@ class SlungLoadEnv(gym.Env):
 
     | name | type | default | meaning |
     |---|---|---|---|
-    | maneuver | str or tuple | "hover" | "hover", "waypoint", "circle", "waypoint_smooth"; |
-    | | | | a tuple of names: one is drawn at every reset |
+    | maneuver | str or tuple | "hover" | "hover", "waypoint", "circle", "waypoint_smooth", |
+    | | | | "waypoint_fast"; a tuple of names: one is drawn at every reset |
     | kicks | tuple of Kick / None | None | override the maneuver's load kicks |
     | duration | float [s] / None | None | the episode's length; later kicks are dropped |
     | wind_speed | float [m/s] | 0.0 | steady wind speed |
@@ -206,7 +209,7 @@ class SlungLoadEnv(gym.Env):
     |---|---|
     | truth | the true state after the step (`Truth` as a dict) |
     | cost | the step's eq. 67 terms, each integrated over the step: position, velocity, control |
-    | saturated | how many of the command's velocity and acceleration were saturated (0-2) |
+    | saturated | the command limits hit (0-3): speed, horizontal, vertical acceleration |
     | failure | "" or why the episode terminated ("ground contact", the simulator's error) |
     | cable_tension | (segments,) [N] the line's segment tensions, hook first |
     | slack | whether a line segment is slack |
@@ -217,7 +220,9 @@ class SlungLoadEnv(gym.Env):
     | wind_resets | resets of the diverged wind estimate since reset (count; 0 in "true" mode) |
 
     ## Version History
-    - v0: first version.
+    - v0: first version. Since its release the vertical acceleration is limited too (3.72 m/s^2,
+      counted in `saturated`, now 0-3); no shipped controller commands that much, so their
+      results are unchanged and the version was kept.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -318,6 +323,7 @@ class SlungLoadEnv(gym.Env):
         self.observation_mode = observation_mode
         self.render_mode = render_mode
         p = self.world_params
+        self.command_limits = command_limits(p.vehicle, p.controller, p.load, p.cable, p.gravity)
         self.tasks = tuple(
             Task.from_maneuver(
                 m,
@@ -329,15 +335,13 @@ class SlungLoadEnv(gym.Env):
                 guidance_period=self.guidance_period,
                 attachment_offset=p.vehicle.hook_offset,
                 load_drag=lumped_load_drag(p.load, p.cable),
+                command_limits=self.command_limits,
             )
             for m in self.maneuvers
         )
         self.task = self.tasks[0]
         self.weights = TrackingWeights.paper()
         self._trim = np.array([0.0, 0.0, -(p.vehicle.mass + p.load.mass) * p.gravity])
-        fc = p.controller
-        self._velocity_limit = fc.max_speed
-        self._acceleration_limit = p.gravity * np.tan(fc.max_tilt)
         box3 = spaces.Box(-np.inf, np.inf, (3,), np.float64)
         self.observation_space = spaces.Dict(
             {
@@ -358,8 +362,8 @@ class SlungLoadEnv(gym.Env):
         high = np.concatenate(
             [
                 np.full(3, POSITION_BOUND),
-                np.full(3, 3 * self._velocity_limit),
-                np.full(3, 3 * self._acceleration_limit),
+                np.full(3, 3 * self.command_limits.speed),
+                np.full(3, 3 * self.command_limits.horizontal_acceleration),
             ]
         )
         self.action_space = spaces.Box(-high, high, (9,), np.float64)
@@ -434,8 +438,9 @@ class SlungLoadEnv(gym.Env):
                 f"step: the episode has ended ({self._ended}) at t = {self._truth.time:.3f} s; "
                 "call reset() to start a new one"
             )
-        position, velocity, acceleration = split_action(action)
-        command, saturated = self._saturate(position, velocity, acceleration)
+        command, saturated = self.command_limits.saturate(
+            np.concatenate(split_action(action)), POSITION_BOUND
+        )
         before = self._running_cost(self._truth)
         failure = ""
         try:
@@ -536,20 +541,6 @@ class SlungLoadEnv(gym.Env):
         while self._kicks and self._kicks[0].time <= self._truth.time + 1e-9:
             self._world.set_load_velocity(self._kicks.pop(0).velocity)
             self._truth = self._world.truth()
-
-    def _saturate(self, position, velocity, acceleration):
-        v_norm = float(np.linalg.norm(velocity))
-        a_norm = float(np.linalg.norm(acceleration[:2]))
-        saturated = 0
-        if v_norm > self._velocity_limit:
-            velocity = velocity * (self._velocity_limit / v_norm)
-            saturated += 1
-        if a_norm > self._acceleration_limit:
-            acceleration = acceleration.copy()
-            acceleration[:2] *= self._acceleration_limit / a_norm
-            saturated += 1
-        position = np.clip(position, -POSITION_BOUND, POSITION_BOUND)
-        return np.concatenate([position, velocity, acceleration]), saturated
 
     def _running_cost(self, truth: Truth) -> dict[str, float]:
         ref_v, ref_l = self.task.vehicle_reference(truth.time), self.task.load_reference(truth.time)

@@ -504,8 +504,9 @@ def _config(env: SlungLoadEnv) -> bk.BatchConfig:
         weight_velocity=np.asarray(w.velocity, dtype=np.float64),
         weight_control=np.asarray(w.control, dtype=np.float64),
         trim=env._trim.copy(),
-        velocity_limit=float(env._velocity_limit),
-        acceleration_limit=float(env._acceleration_limit),
+        speed_limit=env.command_limits.speed,
+        horizontal_acceleration_limit=env.command_limits.horizontal_acceleration,
+        vertical_acceleration_limit=env.command_limits.vertical_acceleration,
         position_bound=float(env.action_space.high[0]),
     )
 

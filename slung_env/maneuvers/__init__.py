@@ -27,6 +27,7 @@ from slung_env.maneuvers.maneuver import Kick, Maneuver
 from slung_env.maneuvers.parameters import (
     LOAD_ALTITUDE,
     CircleParams,
+    FastWaypointParams,
     HoverParams,
     SmoothWaypointParams,
     WaypointParams,
@@ -51,6 +52,7 @@ __all__ = [
     "MANEUVER_NAMES",
     "CircleParams",
     "CircleReference",
+    "FastWaypointParams",
     "HoverParams",
     "HoverReference",
     "Kick",

@@ -10,7 +10,14 @@ from slung_env.maneuvers.maneuver import Kick
 from slung_env.maneuvers.references import Direction
 from slung_env.units import FT
 
-__all__ = ["LOAD_ALTITUDE", "CircleParams", "HoverParams", "SmoothWaypointParams", "WaypointParams"]
+__all__ = [
+    "LOAD_ALTITUDE",
+    "CircleParams",
+    "FastWaypointParams",
+    "HoverParams",
+    "SmoothWaypointParams",
+    "WaypointParams",
+]
 
 LOAD_ALTITUDE = 20.0  # [m] E: the paper gives none; with the 14 m line the vehicle is at 34 m
 
@@ -48,6 +55,15 @@ class SmoothWaypointParams(WaypointParams):
 
     j_max: float = 2.0 * FT  # [m/s^3] E: full acceleration in 1 s (Sec. 9 leaves it open)
     s_max: float = 4.0 * FT  # [m/s^4] E: full jerk in 0.5 s (Sec. 9 leaves it open)
+
+
+@dataclass(frozen=True)
+class FastWaypointParams(WaypointParams):
+    """Maneuver 2 flown aggressively (ours, not the paper's); `make_maneuver` overrides."""
+
+    v_max: float = 15.0 * FT  # [m/s] E: largest round speed below the 5 m/s (16.4 ft/s) max_speed
+    a_max: float = 6.0 * FT  # [m/s^2] E: 3x Sec. 7's 2 ft/s^2: the load leans 10.6 deg (paper 3.6)
+    duration: float = 40.0  # [s] E: 10.8 s of motion (D = 123.9 ft) plus ~24 s to settle
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""The registry of the paper's maneuvers: their names, nominal parameters and `make_maneuver`."""
+"""The registry of the maneuvers: their names, nominal parameters and `make_maneuver`."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from typing import Any
 from slung_env.maneuvers.maneuver import Maneuver
 from slung_env.maneuvers.parameters import (
     CircleParams,
+    FastWaypointParams,
     HoverParams,
     SmoothWaypointParams,
     WaypointParams,
@@ -38,6 +39,11 @@ def _waypoint_smooth(p: SmoothWaypointParams) -> Maneuver:
     return Maneuver("waypoint_smooth", ref, p.duration, p.kicks)
 
 
+def _waypoint_fast(p: FastWaypointParams) -> Maneuver:
+    ref = WaypointReference(p.start, p.end, p.t_start, p.v_max, p.a_max)
+    return Maneuver("waypoint_fast", ref, p.duration, p.kicks)
+
+
 def _circle(p: CircleParams) -> Maneuver:
     ref = CircleReference(p.start, p.radius, p.period, p.t_start, p.laps, p.direction)
     return Maneuver("circle", ref, p.duration, p.kicks)
@@ -48,17 +54,18 @@ _BUILDERS: dict[str, tuple[Any, Callable[[Any], Maneuver]]] = {
     "waypoint": (WaypointParams(), _waypoint),
     "circle": (CircleParams(), _circle),
     "waypoint_smooth": (SmoothWaypointParams(), _waypoint_smooth),
+    "waypoint_fast": (FastWaypointParams(), _waypoint_fast),
 }
 MANEUVER_NAMES: tuple[str, ...] = tuple(_BUILDERS)
 MANEUVER_DEFAULTS = MappingProxyType({name: p for name, (p, _) in _BUILDERS.items()})
 
 
 def make_maneuver(name: str, **overrides: Any) -> Maneuver:
-    """Build one of the paper's maneuvers (`MANEUVER_NAMES`) with optional field overrides.
+    """Build one of the maneuvers (`MANEUVER_NAMES`) with optional field overrides.
 
     Parameters
     ----------
-    name : {"hover", "waypoint", "circle", "waypoint_smooth"}
+    name : {"hover", "waypoint", "circle", "waypoint_smooth", "waypoint_fast"}
     **overrides
         Replace fields of the maneuver's parameters (`MANEUVER_DEFAULTS[name]`, e.g.
         ``kicks=()`` or ``radius=20.0``), SI units.

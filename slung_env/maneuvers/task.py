@@ -13,6 +13,7 @@ from slung_env._validation import positive, vector3
 from slung_env.maneuvers.equality import ValueEquality
 from slung_env.maneuvers.maneuver import Maneuver
 from slung_env.maneuvers.references import Reference, ReferenceSample
+from slung_env.sim.command_limits import DEFAULT_COMMAND_LIMITS, CommandLimits
 from slung_env.sim.lumped_drag import LOAD_DRAG
 from slung_env.units import FT, LB
 
@@ -37,6 +38,9 @@ class Task(ValueEquality):
     load_drag : float [kg/m], >= 0
         c of the bucket's and the line's horizontal drag lumped at the load, F = c |r| r with
         r the air velocity relative to the load (slung_env.sim.lumped_drag).
+    command_limits : CommandLimits
+        What the vehicle's flight controller can fly: the environment saturates commands
+        beyond them (slung_env.sim.command_limits); planners plan inside them.
     """
 
     reference: Reference  # load reference; Sec. 7
@@ -48,6 +52,7 @@ class Task(ValueEquality):
     guidance_period: float = GUIDANCE_PERIOD  # [s] Sec. 6.1: dt = 0.1 s
     attachment_offset: np.ndarray = (0.0, 0.0, 0.0)  # (3,) [m] body frame; E: hook at the CoM
     load_drag: float = LOAD_DRAG  # [kg/m] bucket + half the line (sim.lumped_drag); E
+    command_limits: CommandLimits = DEFAULT_COMMAND_LIMITS  # the default vehicle's
 
     def __post_init__(self) -> None:
         if not isinstance(self.reference, Reference):
@@ -65,6 +70,10 @@ class Task(ValueEquality):
         if not (isinstance(drag, int | float | np.floating) and np.isfinite(drag) and drag >= 0):
             raise ValueError(f"load_drag: must be a finite number >= 0 [kg/m], got {drag!r}")
         object.__setattr__(self, "load_drag", float(drag))
+        if not isinstance(self.command_limits, CommandLimits):
+            raise ValueError(
+                f"command_limits: expected a CommandLimits, got {type(self.command_limits)}"
+            )
         offset = vector3("attachment_offset", self.attachment_offset)
         object.__setattr__(self, "attachment_offset", offset)
 
@@ -77,7 +86,7 @@ class Task(ValueEquality):
         maneuver : Maneuver
         **nominal
             Other Task fields (vehicle_mass, load_mass, cable_length, gravity,
-            guidance_period, attachment_offset, load_drag).
+            guidance_period, attachment_offset, load_drag, command_limits).
         """
         if not isinstance(maneuver, Maneuver):
             raise ValueError(f"maneuver: expected a Maneuver, got {type(maneuver)}")

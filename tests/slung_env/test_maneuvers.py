@@ -34,6 +34,7 @@ REFERENCES = {
     # D = 5 m < v^2 / a = 15 m: triangle
     "waypoint_triangle": WaypointReference(START, (4.0, 2.0, -20.0), 2.0, 3.0, 0.6),
     "waypoint_climb": WaypointReference(START, (-5.0, 3.0, -28.0), 0.0, 2.0, 0.5),
+    "waypoint_fast": make_maneuver("waypoint_fast").reference,
     "waypoint_smooth": make_maneuver("waypoint_smooth").reference,
     # too short for the filters at full a_max: the base profile is lowered
     "waypoint_smooth_short": SmoothWaypointReference(
@@ -90,7 +91,12 @@ def test_waypoint_distance_matches_paper_in_feet():
 
 @pytest.mark.parametrize(
     ("name", "shape"),
-    [("waypoint", "trapezoid"), ("waypoint_climb", "trapezoid"), ("waypoint_triangle", "triangle")],
+    [
+        ("waypoint", "trapezoid"),
+        ("waypoint_climb", "trapezoid"),
+        ("waypoint_fast", "trapezoid"),
+        ("waypoint_triangle", "triangle"),
+    ],
 )
 def test_waypoint_profile(name, shape):
     ref = REFERENCES[name]
@@ -134,6 +140,32 @@ def test_waypoint_acceleration_is_piecewise_constant():
     ref = REFERENCES["waypoint"]
     a = np.linalg.norm(ref.load(dense(ref)).acceleration, axis=-1)
     np.testing.assert_allclose(np.unique(a.round(12)), [0.0, ref.a_max], rtol=1e-9)
+
+
+def test_fast_waypoint_is_the_paper_move_at_15_fts_and_6_fts2():
+    m = make_maneuver("waypoint_fast")
+    ref, plain = m.reference, REFERENCES["waypoint"]
+    assert m.name == "waypoint_fast" and type(ref) is WaypointReference
+    np.testing.assert_array_equal(ref.start, plain.start)
+    np.testing.assert_array_equal(ref.end, plain.end)
+    assert ref.t_start == plain.t_start
+    # trapezoid over D = hypot(46, 115) = 123.86 ft: D / v + v / a = 8.26 + 2.5 = 10.76 s
+    d = math.hypot(46.0, 115.0)
+    assert ref.travel_time == pytest.approx(d / 15.0 + 15.0 / 6.0, rel=1e-12)
+    assert ref.travel_time == pytest.approx(10.757, abs=1e-3)
+    assert m.duration - ref.t_end >= 20.0  # time to settle after the arrival
+    # the limits as flown, from central differences of the position samples alone
+    dt = 1e-2
+    t = dense(ref, dt)
+    p = ref.load(t).position
+    speed = np.linalg.norm(p[2:] - p[:-2], axis=-1) / (2 * dt)
+    acc = np.linalg.norm(p[2:] - 2 * p[1:-1] + p[:-2], axis=-1) / dt**2
+    assert speed.max() / FT == pytest.approx(15.0, rel=1e-9)
+    assert acc.max() / FT == pytest.approx(6.0, rel=1e-6)
+    # arrives at the end point and stays there at rest
+    after = t[1:-1] >= ref.t_end + dt
+    np.testing.assert_array_equal(p[1:-1][after], np.broadcast_to(ref.end, (after.sum(), 3)))
+    assert not speed[after].any() and not acc[after].any()
 
 
 def test_waypoint_to_itself_holds():
@@ -426,7 +458,8 @@ def test_unknown_maneuver_lists_the_known_names():
         make_maneuver("loop")
     for name in MANEUVER_NAMES:
         assert name in str(info.value)
-    assert set(MANEUVER_NAMES) == {"hover", "waypoint", "circle", "waypoint_smooth"}
+    known = {"hover", "waypoint", "circle", "waypoint_smooth", "waypoint_fast"}
+    assert set(MANEUVER_NAMES) == known
 
 
 @pytest.mark.parametrize("name", MANEUVER_NAMES)
@@ -442,6 +475,10 @@ def test_overrides_replace_fields():
     ref = make_maneuver("waypoint_smooth", j_max=1.0).reference
     assert ref.j_max == 1.0 and ref.s_max == pytest.approx(4 * FT)
     assert make_maneuver("waypoint", duration=60.0).duration == 60.0
+    fast = make_maneuver("waypoint_fast", v_max=4.0, duration=50.0)
+    assert fast.reference.v_max == 4.0 and fast.reference.a_max == pytest.approx(6 * FT)
+    assert fast.duration == 50.0 and fast.name == "waypoint_fast"
+    assert make_maneuver("waypoint_fast") != fast
     assert make_maneuver("hover") == make_maneuver("hover")
     assert hash(make_maneuver("circle")) == hash(make_maneuver("circle"))
     assert make_maneuver("circle") != make_maneuver("circle", laps=2)
@@ -455,6 +492,8 @@ def test_overrides_replace_fields():
         (lambda: make_maneuver("waypoint", end=(1.0, 2.0)), r"end: expected shape \(3,\)"),
         (lambda: make_maneuver("waypoint", t_start=-1.0), "t_start: must be a finite number >= 0"),
         (lambda: make_maneuver("waypoint_smooth", j_max=0.0), "j_max: must be a finite number > 0"),
+        (lambda: make_maneuver("waypoint_fast", v_max=-15.0), "v_max: must be a finite number > 0"),
+        (lambda: make_maneuver("waypoint_fast", a_max=-1.0), "a_max: must be a finite number > 0"),
         (lambda: make_maneuver("waypoint_smooth", s_max=-2), "s_max: must be a finite number > 0"),
         (lambda: make_maneuver("circle", radius=-20.0), "radius: must be a finite number > 0"),
         (lambda: make_maneuver("circle", period=math.inf), "period: must be a finite number > 0"),
