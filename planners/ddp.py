@@ -1,8 +1,11 @@
 """Differential dynamic programming with an Armijo line search (paper Sec. 3, Algorithm 2).
 
-Generic over any discrete model with `nx`, `nu`, `rollout(x0, us)` and
-`linearize_trajectory(xs, us)` (planners.discretization.Discretization), and any cost with
-`total(xs, us)` and `derivatives(xs, us)` (planners.cost). One iteration:
+Generic over any discrete model with `nx`, `nu`, `rollout(x0, us)`,
+`linearize_trajectory(xs, us)` and, for the closed-loop line search,
+`rollout_feedback(x0, xs, us, k, K)` (planners.discretization.Discretization), and any cost
+with `total(xs, us)` and `derivatives(xs, us)` (planners.cost; `TrajectoryCost`). State and
+input constraints are the augmented Lagrangian's, around this solver
+(planners.augmented_lagrangian). One iteration:
 
 1. linearize the model along the nominal (xs, us): A_k, B_k (eq. 46), all knots at once;
 2. expand the cost to second order;
@@ -104,7 +107,9 @@ class CostDerivatives:
 
 
 class TrajectoryCost(Protocol):
-    """What the solver needs of a cost."""
+    """What the solver needs of a cost. A cost whose expansion needs the model's linearization
+    (terms coupling knots k and k+1 through the dynamics, planners.augmented_lagrangian) sets
+    `needs_linearization = True` and is called `derivatives(xs, us, As, Bs)`."""
 
     def total(self, xs: np.ndarray, us: np.ndarray) -> float: ...
 
@@ -277,7 +282,10 @@ class DDP:
             As, Bs = model.linearize_trajectory(xs, us)
             t1 = time.perf_counter()
             clock["linearize"] += t1 - t
-            d = self.cost.derivatives(xs, us)
+            if getattr(self.cost, "needs_linearization", False):
+                d = self.cost.derivatives(xs, us, As, Bs)
+            else:
+                d = self.cost.derivatives(xs, us)
             t2 = time.perf_counter()
             clock["cost_derivatives"] += t2 - t1
             k, K, dV1, dV2, mu = self._backward_pass(As, Bs, d, mu, us)

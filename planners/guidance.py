@@ -49,6 +49,8 @@ from typing import Any, Literal
 import numpy as np
 
 from planners._validation import in_closed_interval, positive
+from planners.augmented_lagrangian import ALSettings, solve_constrained
+from planners.command_constraints import CONSTRAINT_NAMES, CommandLimitConstraints
 from planners.cost import TrackingCost, TrackingWeights
 from planners.ddp import DDP, DDPResult, DDPSettings
 from planners.discretization import Discretization
@@ -80,6 +82,10 @@ LENGTH_TOLERANCE = 0.25
 # [m/s] the largest air velocity planned on: a 60 kt gale, far beyond what a 64 kg helicopter
 # carries a slung load in (E); a larger estimate is a diverged filter, not weather
 WIND_BOUND = 30.0
+# [-] the fraction of each command limit planned to: the outer loop accepts 1e-3 of the
+# squared limit (0.05 % of the limit), and the command is the plan's knot 0 exactly; 1 % keeps
+# the environment's cut (which counts any excess) from ever seeing a planned command
+LIMIT_MARGIN = 0.99
 DISCRETIZATIONS: dict[str, type[Discretization]] = {
     "vi": MidpointVI,
     "euler": EulerDiscretization,
@@ -96,6 +102,8 @@ class Plan:
     us: np.ndarray
     velocities: np.ndarray
     cost: float
+    # (N+1, m) the command limits' multipliers, the next cycle's start (None: no limits)
+    multipliers: np.ndarray | None = None
 
     @property
     def horizon(self) -> int:
@@ -128,6 +136,17 @@ class Plan:
         inside = (idx >= 0) & (idx < n)
         us[inside] = self.us[idx[inside]]
         return us
+
+    def shifted_multipliers(self, t: float) -> np.ndarray | None:
+        """The multipliers at knots t + k dt (N+1 of them), zero past the plan's end."""
+        if self.multipliers is None:
+            return None
+        n = self.horizon
+        idx = self._knots_from(t, n + 1)
+        out = np.zeros_like(self.multipliers)
+        inside = (idx >= 0) & (idx <= n)
+        out[inside] = self.multipliers[idx[inside]]
+        return out
 
     def shifted_states(self, t: float) -> np.ndarray:
         """The states at knots t + k dt (N+1 of them) from this plan, its last past its end:
@@ -365,6 +384,18 @@ class DDPGuidance(RecedingHorizonGuidance):
         The VI's quadrature point; Euler has none (anything but the default is refused).
     ddp : DDPSettings
         Solver settings; default the paper's (5 iterations, Armijo kappa 1e-5, beta 0.7, 15).
+    command_limits : bool
+        Plan inside the flight controller's limits (`Task.command_limits`, shrunk by
+        `LIMIT_MARGIN`): the speed and the horizontal and vertical acceleration of every knot
+        the command is taken from (planners.command_constraints), by the augmented Lagrangian
+        around the DDP (planners.augmented_lagrangian), its multipliers carried from cycle to
+        cycle. A plan that never reaches a limit is the unconstrained plan, bit for bit. A plan
+        left above a limit (the limits cannot all hold, e.g. the vehicle already flies faster)
+        is flown, the least-violating found, with `diagnostics["plan_limits_ok"]` False and the
+        worst entry in `diagnostics["plan_limits_message"]`. False: the paper's unconstrained
+        DDP, the environment cutting what exceeds the limits.
+    limits : ALSettings
+        The outer loop's settings (planners.augmented_lagrangian).
     """
 
     solve_errors = (IntegrationError, FloatingPointError)
@@ -379,6 +410,8 @@ class DDPGuidance(RecedingHorizonGuidance):
         weights: TrackingWeights | None = None,
         ddp: DDPSettings | None = None,
         wind_model: bool = True,
+        command_limits: bool = True,
+        limits: ALSettings | None = None,
     ) -> None:
         if discretization not in DISCRETIZATIONS:
             raise ValueError(
@@ -390,12 +423,21 @@ class DDPGuidance(RecedingHorizonGuidance):
         if discretization == "euler" and self.alpha != 0.5:
             raise ValueError(f"alpha: the Euler discretization has none, got {alpha!r}")
         self.ddp_settings = ddp if ddp is not None else DDPSettings()
+        if not isinstance(command_limits, bool | np.bool_):
+            raise ValueError(f"command_limits: must be a bool, got {type(command_limits).__name__}")
+        self.command_limits = bool(command_limits)
+        self.limit_settings = limits if limits is not None else ALSettings()
         self.model: Discretization | None = None
         self.last_result: DDPResult | None = None
 
     def _setup(self, task: Task) -> None:
         self.model = self._model()
         self.last_result = None
+        limits = task.command_limits
+        self._limits = LIMIT_MARGIN * np.array(
+            [limits.speed, limits.horizontal_acceleration, limits.vertical_acceleration]
+        )
+        self._penalty = None
 
     def _model(self) -> Discretization:
         """The discretization of the current self.system (its air velocity changes)."""
@@ -415,20 +457,53 @@ class DDPGuidance(RecedingHorizonGuidance):
         x0 = np.concatenate(model.initial_state(q, v, us_init[0]))
         q_ref, v_ref = self.references(t)
         cost = TrackingCost(model, self.weights, q_ref, v_ref, trim)
-        result = DDP(model, cost, self.ddp_settings).solve(x0, us_init)
+        diagnostics: dict[str, Any] = {}
+        multipliers = None
+        if self.command_limits:
+            constraints = CommandLimitConstraints(model, *self._limits, trim)
+            constrained = solve_constrained(
+                model,
+                cost,
+                constraints,
+                x0,
+                us_init,
+                self.ddp_settings,
+                self.limit_settings,
+                multipliers=None if self.plan is None else self.plan.shifted_multipliers(t),
+                penalty=self._penalty,
+            )
+            result, plan_cost = constrained.ddp, constrained.cost
+            multipliers = constrained.multipliers
+            self._penalty = constrained.penalty
+            knot, which = constrained.worst
+            diagnostics.update(
+                plan_limits_ok=constrained.feasible,
+                plan_limits_violation=constrained.violation,
+                plan_limits_outer=constrained.outer_iterations,
+                plan_limits_message=""
+                if constrained.feasible
+                else (
+                    f"{CONSTRAINT_NAMES[which]} above its limit by "
+                    f"{100 * constrained.violation:.2g} % (of the squared limit) at knot {knot}"
+                ),
+            )
+        else:
+            result = DDP(model, cost, self.ddp_settings).solve(x0, us_init)
+            plan_cost = result.cost
         velocities, _ = model.velocity_trajectory(result.xs, trim, jacobian=False)
-        plan = Plan(t, self.dt, result.xs, result.us, velocities, result.cost)
+        plan = Plan(t, self.dt, result.xs, result.us, velocities, plan_cost, multipliers)
         if result.success:
             self.last_result = result
+        diagnostics.update(
+            plan_stop_reason=result.stop_reason,
+            plan_line_search_tries=list(result.line_search_tries),
+            plan_surprise=result.surprise,
+        )
         report = SolveReport(
             success=result.success,
-            cost=result.cost,
+            cost=plan_cost,
             iterations=result.iterations,
-            diagnostics={
-                "plan_stop_reason": result.stop_reason,
-                "plan_line_search_tries": list(result.line_search_tries),
-                "plan_surprise": result.surprise,
-            },
+            diagnostics=diagnostics,
         )
         return plan, report
 

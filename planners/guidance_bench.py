@@ -2,7 +2,9 @@
 
 One guidance cycle (N = 120, dt = 0.1 s) from a load kicked to 10 ft/s, cold started from the
 trim, side by side in one process (`planners.integrator_bench.measure`): VI-DDP and Euler-DDP
-(up to 5 DDP iterations with the Armijo search, or the paper's stop rule), crocoddyl's FDDP on
+(up to 5 DDP iterations with the Armijo search, or the paper's stop rule), VI-DDP inside the
+command limits (planners.augmented_lagrangian: the default limits, which this plan does not
+reach, and tight ones that bind), crocoddyl's FDDP on
 the equivalent problem (the optional `bench` extra), and acados (the optional `acados` extra):
 one SQP real-time iteration and a converged SQP, with RK4 and with the VI as discrete
 dynamics. Each row gives its plan's eq. 67 cost, so that time is read beside what it buys.
@@ -14,16 +16,31 @@ from functools import partial
 
 import numpy as np
 
+from planners.augmented_lagrangian import ALSettings, solve_constrained
+from planners.command_constraints import CommandLimitConstraints
 from planners.cost import TrackingCost, TrackingWeights
 from planners.euler import EulerDiscretization
+from planners.guidance import LIMIT_MARGIN
 from planners.integrator_bench import QUICK_REPEATS, REPEATS, BenchRow, measure
 from planners.systems import SlungLoadPointMass
 from planners.variational import MidpointVI
 from slung_env.evaluation.benchmarks import BenchmarkTable
+from slung_env.sim.command_limits import DEFAULT_COMMAND_LIMITS
 from slung_env.units import FT
 
 HORIZON_KNOTS = 120  # N, the paper's 12 s horizon at dt = 0.1 s (Sec. 6.1)
 GUIDANCE_DT = 0.1  # [s], Sec. 6.1
+# [m/s, m/s^2, m/s^2] the planners' command limits (Task.command_limits with LIMIT_MARGIN):
+# the kicked load's plan stays inside them, so their row is the constraints' overhead ...
+DEFAULT_LIMITS = tuple(
+    LIMIT_MARGIN * x
+    for x in (
+        DEFAULT_COMMAND_LIMITS.speed,
+        DEFAULT_COMMAND_LIMITS.horizontal_acceleration,
+        DEFAULT_COMMAND_LIMITS.vertical_acceleration,
+    )
+)
+TIGHT_LIMITS = (0.5, 0.4, 0.2)  # ... these bind (the free plan: 0.79 m/s, 0.74, 0.30 m/s^2)
 
 
 def _problem():
@@ -50,8 +67,14 @@ def _guidance_cases(exact_iterations: bool):
         ("Euler-DDP", EulerDiscretization(system, GUIDANCE_DT)),
     ):
         x0 = np.concatenate(model.initial_state(q, v, trim))
-        ddp = DDP(model, TrackingCost(model, TrackingWeights.paper(), q_ref, v_ref, trim), settings)
+        cost = TrackingCost(model, TrackingWeights.paper(), q_ref, v_ref, trim)
+        ddp = DDP(model, cost, settings)
         cases.append((label, name, 1, partial(_ddp_plan, ddp, x0, us0)))
+        if exact_iterations and name == "VI-DDP":
+            for limits, what in ((DEFAULT_LIMITS, "limits"), (TIGHT_LIMITS, "tight limits")):
+                constraints = CommandLimitConstraints(model, *limits, trim)
+                plan = partial(_limited_plan, model, cost, constraints, settings, x0, us0)
+                cases.append((label, f"VI-DDP, {what}", 1, plan))
     if exact_iterations:
         cases += _acados_cases(system, q, v, q_ref, v_ref)
     try:
@@ -105,6 +128,11 @@ def _acados_cases(system, q, v, q_ref, v_ref):
 def _ddp_plan(ddp, x0, us0):
     result = ddp.solve(x0, us0)
     return result.cost, result.us
+
+
+def _limited_plan(model, cost, constraints, settings, x0, us0):
+    result = solve_constrained(model, cost, constraints, x0, us0, settings, ALSettings())
+    return result.cost, result.ddp.us
 
 
 def _fddp_plan(croc, problem, us0):

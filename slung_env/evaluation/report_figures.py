@@ -147,42 +147,50 @@ def compute_histogram(run: RunDirectory, rows: Sequence[Mapping], out: Path) -> 
 
 
 def dt_study(rows: Sequence[Mapping], out: Path) -> list[Part]:
-    """The planner-dt sweep: a table and a figure of error and compute time against dt."""
+    """The planner-dt sweep: a table and a figure of error and compute time against dt, one
+    line per controller and maneuver."""
     swept = [r for r in rows if r["planner_dt"] != DEFAULT_DT]
     if len({r["planner_dt"] for r in swept}) < 2:
         return []
     points = []
     table_rows = []
+    maneuvers = list(dict.fromkeys(r["maneuver"] for r in swept))
     for c in ordered_controllers(r["controller"] for r in swept):
-        for dt in sorted({r["planner_dt"] for r in swept if r["controller"] == c}):
-            g = select_rows(swept, controller=c, planner_dt=dt)
-            rmse, rmse_sd, _ = mean_sd(g, "rmse_xy_ft")
-            ct = mean_sd(g, "compute_mean_ms")[0]
-            std = mean_sd(g, "compute_std_ms")[0]
-            points.append(
-                {
-                    "controller": c,
-                    "planner_dt": dt,
-                    "rmse_ft": rmse,
-                    "rmse_ft_sd": rmse_sd,
-                    "compute_mean_ms": ct,
-                    "compute_std_ms": std,
-                }
-            )
-            table_rows.append(
-                [
-                    c,
-                    f"{dt:g}",
-                    fmt_mean_sd(g, "rmse_xy_ft"),
-                    fmt_mean_sd(g, "max_error_xy_ft"),
-                    fmt_mean_sd(g, "cost"),
-                    fmt(ct),
-                    str(len(g)),
-                ]
-            )
+        for m in maneuvers:
+            for dt in sorted({r["planner_dt"] for r in swept if r["controller"] == c}):
+                g = select_rows(swept, controller=c, planner_dt=dt, maneuver=m)
+                if not g:
+                    continue
+                rmse, rmse_sd, _ = mean_sd(g, "rmse_xy_ft")
+                ct = mean_sd(g, "compute_mean_ms")[0]
+                std = mean_sd(g, "compute_std_ms")[0]
+                points.append(
+                    {
+                        "controller": c,
+                        "maneuver": m,
+                        "planner_dt": dt,
+                        "rmse_ft": rmse,
+                        "rmse_ft_sd": rmse_sd,
+                        "compute_mean_ms": ct,
+                        "compute_std_ms": std,
+                    }
+                )
+                table_rows.append(
+                    [
+                        c,
+                        m,
+                        f"{dt:g}",
+                        fmt_mean_sd(g, "rmse_xy_ft"),
+                        fmt_mean_sd(g, "max_error_xy_ft"),
+                        fmt_mean_sd(g, "cost"),
+                        fmt(ct),
+                        str(len(g)),
+                    ]
+                )
     figures.plot_dt_study(points, out / "dt_study.png")
     headers = [
         "controller",
+        "maneuver",
         "planner dt [s]",
         "RMSE xy [ft]",
         "max error [ft]",

@@ -9,7 +9,7 @@ import pytest
 from planners.guidance import DDPGuidance, EulerDDPGuidance, VIDDPGuidance
 from slung_env.controllers import available_controllers, make_controller
 
-KEYWORDS = ["horizon", "dt", "alpha", "weights", "ddp", "wind_model"]
+KEYWORDS = ["horizon", "dt", "alpha", "weights", "ddp", "wind_model", "command_limits", "limits"]
 
 
 @pytest.mark.parametrize(

@@ -44,6 +44,14 @@ def windy(drag: float = LOAD_DRAG, wind=(6.0, -3.0)) -> SlungLoadPointMass:
     return SlungLoadPointMass(load_drag=drag, air_velocity=wind)
 
 
+def off_the_kink(v, wind) -> None:
+    """Skip points whose load moves with the air (|r| < 1 mm/s): there c |r| r is C^1 only and
+    a central difference errs by c h / m (2.6e-7 at c = 1 kg/m, h = 1e-6 m/s), above the
+    random tests' tolerance; `test_linearization_where_the_load_moves_with_the_air` checks
+    that case with its own bound."""
+    assume(np.hypot(v[3] - wind[0], v[4] - wind[1]) > 1e-3)
+
+
 def swung(system, theta: float, phi: float, vehicle=(0.0, 0.0, -50.0)) -> np.ndarray:
     xv = np.asarray(vehicle, dtype=float)
     direction = np.array([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)])
@@ -103,6 +111,7 @@ def test_vi_closed_form_linearization_with_drag(point, dt, alpha, drag, wind):
     # floor 100 eps max|output| / step. Near r = 0 the drag is C^1 only, and the central
     # difference's truncation there is c |dr/dx|^2 h (h = 1e-6 max|x|): below 1e-7 of it here.
     q, v, u = point
+    off_the_kink(v, wind)
     system = windy(drag, wind)
     vi = MidpointVI(system, dt, alpha)
     p = system.mass_matrix @ v
@@ -149,6 +158,7 @@ def test_euler_linearization_with_drag(point, dt, drag, wind):
 @given(point=slung_points(max_speed=20.0, off_constraint=0.2), drag=drags, wind=winds)
 def test_acceleration_jacobians_with_drag(point, drag, wind):
     q, v, u = point
+    off_the_kink(v, wind)
     system = windy(drag, wind)
     a_q, a_v, a_u = system.acceleration_jacobians(q, v, u)
     for J, f, x in (

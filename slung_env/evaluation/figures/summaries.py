@@ -25,6 +25,7 @@ HISTOGRAM_BINS = 70  # log-spaced bins of the compute-time histogram
 LOG_DT_RATIO = 8.0  # the dt axis is logarithmic when max dt / min dt reaches this
 MAX_DT_TICKS = 8  # on a log dt axis, tick each studied dt up to this many, else a log locator
 _MARKERS = ("o", "s", "^", "D", "v", "P", "X")
+_LINESTYLES = ("-", "--", ":", "-.")  # one per maneuver
 _MARGIN = 1.25  # factor of empty log axis beyond the extreme samples
 _HEADROOM = 1.35  # factor of y range above the tallest bar, for the legend
 _LOG_ERR_FLOOR = 0.9  # a lower error bar on a log axis stops at this fraction below the mean
@@ -103,7 +104,8 @@ def plot_compute_histograms(
 def plot_dt_study(points: Sequence[Mapping], path: Path | str) -> Path:
     """The VI-vs-Euler planner time-step study: (a) tracking RMSE, (b) compute time, vs dt.
 
-    One line with markers and error bars (sd) per controller; the compute axis is
+    One line with markers and error bars (sd) per controller, and per maneuver when the points
+    have more than one (solid, dashed, dotted in the order met); the compute axis is
     logarithmic and shows the guidance period (the real-time bound). The dt axis is
     logarithmic when the values span a factor of `LOG_DT_RATIO` or more.
 
@@ -111,12 +113,14 @@ def plot_dt_study(points: Sequence[Mapping], path: Path | str) -> Path:
     ----------
     points : sequence of mapping
         Each with `controller` (label), `planner_dt` [s], `rmse_ft` [ft], `rmse_ft_sd` [ft]
-        (0 or NaN when unknown), `compute_mean_ms`, `compute_std_ms` [ms].
+        (0 or NaN when unknown), `compute_mean_ms`, `compute_std_ms` [ms], and optionally
+        `maneuver`.
     path : path
         Where to write the PNG.
     """
     title = "Planner time step: variational vs Euler discretization"
-    groups: dict[str, list[tuple[float, ...]]] = {}
+    groups: dict[tuple[str, str], list[tuple[float, ...]]] = {}
+    maneuvers = list(dict.fromkeys(str(p.get("maneuver", "")) for p in points))
     for p in points:
         dt = finite_or_nan(p.get("planner_dt"))
         if math.isnan(dt):
@@ -125,7 +129,8 @@ def plot_dt_study(points: Sequence[Mapping], path: Path | str) -> Path:
             finite_or_nan(p.get(k))
             for k in ("rmse_ft", "rmse_ft_sd", "compute_mean_ms", "compute_std_ms")
         )
-        groups.setdefault(str(p.get("controller")), []).append((dt, *row))
+        key = (str(p.get("controller")), str(p.get("maneuver", "")))
+        groups.setdefault(key, []).append((dt, *row))
     if not groups:
         return no_data_figure(path, title, (12, 4.6))
 
@@ -133,11 +138,13 @@ def plot_dt_study(points: Sequence[Mapping], path: Path | str) -> Path:
     fig, (ax_rmse, ax_cpu) = plt.subplots(1, 2, figsize=(12, 4.6))
     fig.suptitle(title)
     has_rmse = has_cpu = False
-    for i, (label, rows) in enumerate(groups.items()):
+    for i, ((controller, maneuver), rows) in enumerate(groups.items()):
         a = np.array(sorted(rows), dtype=float)
         dt, rmse, rmse_sd, cpu, cpu_sd = a.T
+        label = controller if len(maneuvers) < 2 else f"{controller}, {maneuver}"
         style = {
-            "color": controller_colour(label),
+            "color": controller_colour(controller),
+            "ls": _LINESTYLES[maneuvers.index(maneuver) % len(_LINESTYLES)],
             "marker": _MARKERS[i % len(_MARKERS)],
             "capsize": 3,
             "lw": 1.4,

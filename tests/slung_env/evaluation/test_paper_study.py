@@ -8,8 +8,8 @@ import pytest
 from planners.acados_ocp import acados_available
 from slung_env.evaluation.cli import main
 
-# acados-nmpc joins the comparison (9 episodes) and the dt study (4) with the acados extra
-EPISODES = 64 + (13 if acados_available() else 0)
+# acados-nmpc joins the comparison (9 episodes) and the dt study (8) with the acados extra
+EPISODES = 72 + (17 if acados_available() else 0)
 
 
 @pytest.mark.slow
@@ -52,15 +52,20 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
         law = metric("cost", controller="damping", maneuver=maneuver, **camera)
         assert law > 4.5 * metric("cost", controller="vi-ddp", maneuver=maneuver, **camera)
         assert metric("cost", controller="ppo", maneuver=maneuver, **camera) < law
+    # the plans respect the flight controller's limits: the env cut no VI-DDP command
+    assert all(r["saturated_steps"] == 0 for r in rows if r["controller"] == "vi-ddp")
     # the dt study: Euler-DDP's tracking degrades with the knot spacing, VI-DDP's hardly
-    dt = {c: [metric("rmse_xy_ft", controller=c, planner_dt=d) for d in (0.05, 0.1, 0.2, 0.3)]
-          for c in ("vi-ddp", "euler-ddp")}  # fmt: skip
+    dts = (0.05, 0.1, 0.2, 0.3)
+    dt = {(c, m): [metric("rmse_xy_ft", controller=c, planner_dt=d, maneuver=m) for d in dts]
+          for c in ("vi-ddp", "euler-ddp") for m in ("waypoint", "waypoint_fast")}  # fmt: skip
     # (measured with the planners' drag model: VI 0.264 / 0.265 / 0.270 / 0.276 ft, Euler
     # 0.201 / 0.157 / 0.194 / 0.345 ft: Euler's first-order model happens to fly better at
-    # the small spacings, and loses 2.2x of its best by 0.3 s, where the VI stays)
-    assert dt["vi-ddp"][-1] < 1.2 * dt["vi-ddp"][0]
-    assert dt["euler-ddp"][-1] > 1.5 * dt["euler-ddp"][0]
-    assert dt["vi-ddp"][-1] < dt["euler-ddp"][-1]
+    # the small spacings, and loses 2.2x of its best by 0.3 s, where the VI stays; fast:
+    # VI 0.652 / 0.672 / 0.713 / 0.757 ft, Euler 0.542 / 0.516 / 0.626 / 0.851 ft, 1.65x)
+    for m, loss in (("waypoint", 1.5), ("waypoint_fast", 1.4)):
+        vi, euler = dt["vi-ddp", m], dt["euler-ddp", m]
+        assert vi[-1] < 1.2 * vi[0] and euler[-1] > loss * min(euler), (m, vi, euler)
+        assert vi[-1] < euler[-1], (m, vi, euler)
     if acados_available():
         # README and docs/guidance.md: acados' RTI flies VI-DDP's plans, cost 2,865 / 673 / 520
         # (the seeded episodes are deterministic: to the printed rounding), within 0.1% of
@@ -71,10 +76,12 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
             nmpc = metric("cost", controller="acados-nmpc", maneuver=maneuver, **camera)
             assert round(nmpc) == cost and nmpc == pytest.approx(vi, rel=1e-3), maneuver
         # the dt study row: RK4 keeps its accuracy as dt grows, as the VI does
-        rk4 = [metric("rmse_xy_ft", controller="acados-nmpc", planner_dt=d)
-               for d in (0.05, 0.1, 0.2, 0.3)]  # fmt: skip
-        assert [round(r, 3) for r in rk4] == [0.264, 0.265, 0.268, 0.272]
-        assert rk4[-1] < dt["euler-ddp"][-1]
+        for m, quoted in (("waypoint", [0.264, 0.265, 0.268, 0.272]),
+                          ("waypoint_fast", [0.652, 0.671, 0.710, 0.749])):  # fmt: skip
+            rk4 = [metric("rmse_xy_ft", controller="acados-nmpc", planner_dt=d, maneuver=m)
+                   for d in dts]  # fmt: skip
+            assert [round(r, 3) for r in rk4] == quoted, m
+            assert rk4[-1] < dt["euler-ddp", m][-1]
     report = open("results/report/report.md").read()
     assert "VI vs Euler: the dt study" in report and "learning_curve_ppo.png" in report
     # run again: the study is done, nothing reruns

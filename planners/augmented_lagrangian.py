@@ -1,0 +1,171 @@
+"""Inequality constraints on a plan's knots by the augmented Lagrangian, around the DDP.
+
+For constraints g_k(x_k, u_k) <= 0 with multipliers
+lambda >= 0 and a penalty rho > 0, the DDP minimizes the cost plus, per entry,
+
+    phi(g) = ((max(0, lambda + rho g))^2 - lambda^2) / (2 rho)
+
+(the Powell-Hestenes-Rockafellar form; Nocedal and Wright, Sec. 17.4; ALTRO, Howell et al.
+2019, uses the same outer loop). Its gradient is nu grad g with nu = max(0, lambda + rho g), its
+Gauss-Newton Hessian rho grad g grad g' where nu > 0. After each DDP solve the multipliers take
+lambda <- max(0, lambda + rho g) and, while the largest violation is above `tolerance`, the
+next solve starts from them; the penalty grows by `penalty_factor` when a solve has not cut
+the violation to `progress` of the previous one; up to `max_outer` solves. Once no multiplier
+is left the penalty returns to its initial value.
+
+Inactive constraints (g < 0, lambda = 0) add exact zeros: a plan that never reaches its
+limits is bit-identical to the unconstrained one. A receding-horizon planner carries the
+multipliers and the penalty from one cycle to the next (shifted like the controls), so the
+outer loop rarely needs more than one solve per cycle.
+
+A constraint set (planners.command_constraints) has `size` m, `evaluate(xs, us)` -> g
+(N+1, m) (an entry a knot does not have is -1), and `jacobians(xs, us, As, Bs, knots, which)`
+-> (dg/dx_k (P, nx), dg/du_k (P, nu)) for the entries (knots[i], which[i]) only: the active
+ones, usually a few of the (N+1) m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planners.ddp import DDP, CostDerivatives, DDPResult, DDPSettings
+
+
+@dataclass(frozen=True)
+class ALSettings:
+    """Outer-loop settings; the constraints are dimensionless (in units of their limits)."""
+
+    max_outer: int = 4  # DDP solves per call at most
+    # [cost units] initial rho: a 1 % violation then costs rho / 2 1e-4 = 0.05 before the
+    # multiplier grows; eq. 67 costs of a cycle are 1e2-1e4
+    penalty_initial: float = 1e3
+    penalty_factor: float = 10.0  # rho *= this after a solve that leaves a violation ...
+    progress: float = 0.25  # ... above this fraction of the previous solve's (the usual rule)
+    penalty_max: float = 1e8  # rho stops growing here (the Q_uu conditioning)
+    tolerance: float = 1e-3  # largest violation [-] accepted as feasible (relative to a limit)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.max_outer, int | np.integer) and self.max_outer >= 1):
+            raise ValueError(f"max_outer: must be an integer >= 1, got {self.max_outer!r}")
+        for name, low in (("penalty_initial", 0.0), ("penalty_factor", 1.0), ("tolerance", 0.0)):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > low):
+                raise ValueError(f"{name}: must be a finite number > {low:g}, got {value!r}")
+        if not (0.0 < self.progress < 1.0):
+            raise ValueError(f"progress: must lie in (0, 1), got {self.progress!r}")
+        if not (np.isfinite(self.penalty_max) and self.penalty_max >= self.penalty_initial):
+            raise ValueError(
+                f"penalty_max: must be finite and >= penalty_initial={self.penalty_initial}, "
+                f"got {self.penalty_max!r}"
+            )
+
+
+class AugmentedLagrangianCost:
+    """cost + sum phi(g) (module docstring) for given multipliers (N+1, m) and penalty."""
+
+    needs_linearization = True  # DDP passes (As, Bs) to `derivatives`
+
+    def __init__(self, cost, constraints, multipliers: np.ndarray, penalty: float) -> None:
+        self.cost = cost
+        self.constraints = constraints
+        self.multipliers = multipliers
+        self.penalty = float(penalty)
+
+    def _phi(self, g: np.ndarray) -> float:
+        lam, rho = self.multipliers, self.penalty
+        nu = np.maximum(0.0, lam + rho * g)
+        return float(np.sum(nu * nu - lam * lam) / (2.0 * rho))
+
+    def total(self, xs, us) -> float:
+        return float(self.cost.total(xs, us)) + self._phi(self.constraints.evaluate(xs, us))
+
+    def derivatives(self, xs, us, As, Bs) -> CostDerivatives:
+        d = self.cost.derivatives(xs, us)
+        rho = self.penalty
+        nu = np.maximum(0.0, self.multipliers + rho * self.constraints.evaluate(xs, us))
+        knots, which = np.nonzero(nu)
+        if knots.size == 0:  # nothing active: the cost's own expansion, unchanged
+            return d
+        gx, gu = self.constraints.jacobians(xs, us, As, Bs, knots, which)
+        weight = nu[knots, which]
+        lx, lxx = d.lx.copy(), d.lxx.copy()
+        np.add.at(lx, knots, weight[:, None] * gx)
+        np.add.at(lxx, knots, rho * gx[:, :, None] * gx[:, None, :])
+        running = knots < us.shape[0]  # knot N has no control
+        k, gu, gx_k, weight = knots[running], gu[running], gx[running], weight[running]
+        lu, luu, lux = d.lu.copy(), d.luu.copy(), d.lux.copy()
+        np.add.at(lu, k, weight[:, None] * gu)
+        np.add.at(luu, k, rho * gu[:, :, None] * gu[:, None, :])
+        np.add.at(lux, k, rho * gu[:, :, None] * gx_k[:, None, :])
+        return CostDerivatives(lx=lx, lu=lu, lxx=lxx, luu=luu, lux=lux)
+
+
+@dataclass(frozen=True)
+class ALResult:
+    """One constrained solve: the last DDP result (its costs include the penalty terms), the
+    plan's own cost, the multipliers (N+1, m) and penalty to start the next solve from, the
+    largest violation [-] and which constraint and knot it is at."""
+
+    ddp: DDPResult
+    cost: float
+    multipliers: np.ndarray
+    penalty: float
+    violation: float
+    worst: tuple[int, int]  # (knot, constraint index)
+    outer_iterations: int
+    feasible: bool
+
+
+def solve_constrained(
+    model,
+    cost,
+    constraints,
+    x0,
+    us_init,
+    ddp_settings: DDPSettings,
+    settings: ALSettings,
+    multipliers: np.ndarray | None = None,
+    penalty: float | None = None,
+    control_bounds=None,
+) -> ALResult:
+    """Minimize cost subject to constraints (module docstring) from us_init : (N, nu).
+
+    multipliers : (N+1, m) >= 0 and penalty > 0 to start from (a previous cycle's), zeros and
+    `settings.penalty_initial` if None.
+    """
+    n, m = np.shape(us_init)[0], constraints.size
+    lam = np.zeros((n + 1, m)) if multipliers is None else np.array(multipliers, dtype=float)
+    if lam.shape != (n + 1, m) or not np.all(np.isfinite(lam)) or np.any(lam < 0):
+        raise ValueError(f"multipliers: expected finite entries >= 0, shape {(n + 1, m)}")
+    rho = settings.penalty_initial if penalty is None else float(penalty)
+    if not (np.isfinite(rho) and rho > 0):
+        raise ValueError(f"penalty: must be a finite number > 0, got {penalty!r}")
+    us, xs, outer, previous = us_init, None, 0, np.inf
+    while True:
+        outer += 1
+        al = AugmentedLagrangianCost(cost, constraints, lam, rho)
+        result = DDP(model, al, ddp_settings, control_bounds).solve(x0, us, xs)
+        xs, us = result.xs, result.us
+        g = constraints.evaluate(xs, us)
+        lam = np.maximum(0.0, lam + rho * g)
+        violation = max(0.0, float(g.max()))
+        if violation <= settings.tolerance or not result.success or outer == settings.max_outer:
+            break
+        if violation > settings.progress * previous:  # the multipliers alone are too slow
+            rho = min(rho * settings.penalty_factor, settings.penalty_max)
+        previous = violation
+    if not np.any(lam):  # nothing near a limit: the next solve starts afresh
+        rho = settings.penalty_initial
+    worst = np.unravel_index(int(np.argmax(g)), g.shape)
+    return ALResult(
+        ddp=result,
+        cost=float(cost.total(xs, us)),
+        multipliers=lam,
+        penalty=rho,
+        violation=violation,
+        worst=(int(worst[0]), int(worst[1])),
+        outer_iterations=outer,
+        feasible=violation <= settings.tolerance,
+    )

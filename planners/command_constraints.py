@@ -1,0 +1,109 @@
+"""The flight controller's command limits as inequality constraints on a plan's knots.
+
+The guidance flies the plan's first knot: the attachment point's velocity v_0 and the mean
+acceleration of the first interval, (v_1 - v_0) / dt (planners.guidance). So the plan respects
+the command limits (slung_env.sim.command_limits) when, at every knot, in units of the limit
+(dimensionless, <= 0 when satisfied):
+
+    g_speed,k = |v_k|^2 / s^2 - 1                          k = 1 .. N (v_0 is the measured state)
+    g_horizontal,k = |a_k,NE|^2 / a_h^2 - 1                 k = 0 .. N-1
+    g_vertical,k = a_k,D^2 / a_v^2 - 1                     k = 0 .. N-1
+    a_k = (v_{k+1} - v_k) / dt,  v_k = the model's velocity map of x_k (its vehicle part)
+
+Entries a knot does not have (the speed at knot 0, the accelerations at knot N) are -1, never
+active. The acceleration couples knots k and k+1; through the dynamics x_{k+1} = f(x_k, u_k)
+its Jacobians are da_k/dx_k = (J_{k+1} A_k - J_k) / dt and da_k/du_k = J_{k+1} B_k / dt, with
+J the velocity map's Jacobian and A_k, B_k the model's linearization at the knot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from planners._validation import positive
+
+CONSTRAINT_NAMES = ("speed", "horizontal_acceleration", "vertical_acceleration")
+
+
+class CommandLimitConstraints:
+    """The module docstring's constraints for a slung-load model (vehicle point first).
+
+    Parameters
+    ----------
+    model : Discretization
+        Supplies dt [s], nx, nu and `velocity_trajectory`.
+    speed, horizontal_acceleration, vertical_acceleration : float, > 0
+        The limits [m/s, m/s^2, m/s^2].
+    velocity_input : (nu,)
+        The input the velocity map is evaluated with, as the cost's (the trim force) [N].
+    """
+
+    names = CONSTRAINT_NAMES
+    size = len(CONSTRAINT_NAMES)
+
+    def __init__(
+        self, model, speed, horizontal_acceleration, vertical_acceleration, velocity_input
+    ) -> None:
+        self.model = model
+        self.limits = np.array(
+            [
+                positive("speed", speed),
+                positive("horizontal_acceleration", horizontal_acceleration),
+                positive("vertical_acceleration", vertical_acceleration),
+            ]
+        )
+        self.velocity_input = np.asarray(velocity_input, dtype=np.float64)
+
+    def evaluate(self, xs, us) -> np.ndarray:
+        """g : (N+1, m) of xs : (N+1, nx), us : (N, nu)."""
+        vs, _ = self.model.velocity_trajectory(xs, self.velocity_input, jacobian=False)
+        g = np.empty((vs.shape[0], self.size))
+        _limit_values(vs, self.model.dt, self.limits, g)
+        return g
+
+    def jacobians(self, xs, us, As, Bs, knots, which) -> tuple[np.ndarray, np.ndarray]:
+        """dg/dx_k : (P, nx) and dg/du_k : (P, nu) of the entries (knots[i], which[i]), with the
+        linearization As : (N, nx, nx), Bs : (N, nx, nu) (module docstring)."""
+        vs, J = self.model.velocity_trajectory(xs, self.velocity_input, jacobian=True)
+        v, Jv, dt = vs[:, :3], J[:, :3, :], self.model.dt
+        s2, h2, z2 = self.limits**2
+        gx = np.zeros((len(knots), Jv.shape[2]))
+        gu = np.zeros((len(knots), Bs.shape[2]))
+        n = Bs.shape[0]
+        speed = (which == 0) & (knots > 0)  # knot 0's speed and knot N's accelerations: 0
+        k = knots[speed]
+        gx[speed] = 2.0 * np.einsum("pi,pia->pa", v[k], Jv[k]) / s2
+        acc = (which != 0) & (knots < n)
+        k = knots[acc]
+        a = (v[k + 1] - v[k]) / dt  # (P, 3)
+        ax = (np.einsum("pib,pba->pia", Jv[k + 1], As[k]) - Jv[k]) / dt  # (P, 3, nx)
+        au = np.einsum("pib,pbj->pij", Jv[k + 1], Bs[k]) / dt  # (P, 3, nu)
+        # d|a_NE|^2 / h^2 (horizontal) or d a_D^2 / v^2 (vertical): weights on a's rows
+        rows = np.where(
+            (which[acc] == 1)[:, None],
+            np.column_stack([a[:, 0], a[:, 1], np.zeros(len(k))]) * (2.0 / h2),
+            np.column_stack([np.zeros(len(k)), np.zeros(len(k)), a[:, 2]]) * (2.0 / z2),
+        )
+        gx[acc] = np.einsum("pi,pia->pa", rows, ax)
+        gu[acc] = np.einsum("pi,pij->pj", rows, au)
+        return gx, gu
+
+
+@njit(cache=True)
+def _limit_values(vs, dt, limits, g):
+    """g (N+1, 3) of the module docstring from the velocities vs (N+1, nq) [m/s]."""
+    n = vs.shape[0] - 1
+    s2, h2, z2 = limits[0] ** 2, limits[1] ** 2, limits[2] ** 2
+    g[0, 0] = -1.0
+    g[n, 1] = -1.0
+    g[n, 2] = -1.0
+    for k in range(n + 1):
+        if k > 0:
+            g[k, 0] = (vs[k, 0] ** 2 + vs[k, 1] ** 2 + vs[k, 2] ** 2) / s2 - 1.0
+        if k < n:
+            ax = (vs[k + 1, 0] - vs[k, 0]) / dt
+            ay = (vs[k + 1, 1] - vs[k, 1]) / dt
+            az = (vs[k + 1, 2] - vs[k, 2]) / dt
+            g[k, 1] = (ax * ax + ay * ay) / h2 - 1.0
+            g[k, 2] = az * az / z2 - 1.0

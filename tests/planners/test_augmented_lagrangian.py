@@ -1,0 +1,174 @@
+"""The augmented Lagrangian around the DDP, checked against the exact QP of LQ problems with
+active state constraints.
+
+The reference is exact: for linear dynamics, a quadratic cost and linear constraints G U <= h
+in the stacked controls U, the problem is a strictly convex QP, whose dual is a QP in the
+multipliers with only lambda >= 0, min 1/2 lambda' D lambda + e' lambda, D = G H^-1 G',
+e = G H^-1 g + h; it is solved by bounded-variable least squares (an active-set method that
+terminates at the KKT point), and U = -H^-1 (g + G' lambda).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planners.augmented_lagrangian import (
+    ALSettings,
+    AugmentedLagrangianCost,
+    solve_constrained,
+)
+from planners.ddp import DDP, DDPSettings
+from tests.planners.test_box_ddp import boxed_optimum
+from tests.planners.test_ddp import condensed_lq, dense_lqr, random_lq_problem
+
+N = 20
+EXACT = DDPSettings(max_iterations=50, min_expected_decrease=1e-14)
+TIGHT = ALSettings(max_outer=40, penalty_initial=10.0, penalty_max=1e9, tolerance=1e-11)
+
+
+class StateBound:
+    """c' x_k <= d on x_1 .. x_N, written two ways: column 0 at knot k = 1..N on x_k, column 1
+    at knot k = 0..N-1 on x_{k+1} = f(x_k, u_k) (the As, Bs path of a cross-knot constraint).
+    `only` keeps one column (the other -1: one constraint, not two copies)."""
+
+    size = 2
+
+    def __init__(self, model, c, d, only=0):
+        self.model, self.c, self.d, self.only = model, np.asarray(c, float), float(d), only
+
+    def evaluate(self, xs, us):
+        n = us.shape[0]
+        g = np.full((n + 1, 2), -1.0)
+        if self.only == 0:
+            g[1:, 0] = xs[1:] @ self.c - self.d
+        else:
+            g[:n, 1] = xs[1:] @ self.c - self.d
+        return g
+
+    def jacobians(self, xs, us, As, Bs, knots, which):
+        gx = np.zeros((len(knots), self.model.nx))
+        gu = np.zeros((len(knots), self.model.nu))
+        for i, (k, m) in enumerate(zip(knots, which, strict=True)):
+            if m == 0:
+                gx[i] = self.c
+            else:
+                gx[i], gu[i] = self.c @ As[k], self.c @ Bs[k]
+        return gx, gu
+
+
+def constrained_qp(model, cost, x0, n, c, d):
+    """The exact constrained optimum U (n, nu) and the multipliers of c' x_k <= d, k = 1..n."""
+    H, g = condensed_lq(model, cost, x0, n)
+    nx, nu = model.nx, model.nu
+    Gam = np.zeros(((n + 1) * nx, n * nu))
+    Phi, off = np.zeros(((n + 1) * nx, nx)), np.zeros((n + 1) * nx)
+    Phi[:nx] = np.eye(nx)
+    for k in range(n):
+        rows, prev = slice((k + 1) * nx, (k + 2) * nx), slice(k * nx, (k + 1) * nx)
+        Phi[rows], Gam[rows] = model.A @ Phi[prev], model.A @ Gam[prev]
+        Gam[rows, k * nu : (k + 1) * nu] += model.B
+        off[rows] = model.A @ off[prev] + model.c
+    C = np.kron(np.eye(n + 1), c)[1:]  # c' x_k, k = 1..n
+    G, h = C @ Gam, d - C @ (Phi @ x0 + off)
+    Hinv_Gt, Hinv_g = np.linalg.solve(H, G.T), np.linalg.solve(H, g)
+    lam = boxed_optimum(G @ Hinv_Gt, G @ Hinv_g + h, np.zeros(n), np.full(n, np.inf))
+    return (-(Hinv_g + Hinv_Gt @ lam)).reshape(n, nu), lam
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), cross_knot=st.booleans())
+def test_the_constrained_ddp_lands_on_the_qp_solution(seed, cross_knot):
+    rng = np.random.default_rng(seed)
+    model, cost = random_lq_problem(rng, nx=4, nu=2)
+    x0 = 3.0 * rng.normal(size=model.nx)
+    free = model.rollout(x0, dense_lqr(model, cost, x0, N))
+    c = rng.normal(size=model.nx)
+    d = float(np.quantile(free[1:] @ c, 0.5))  # cuts the free optimum at half its knots
+    expected, lam = constrained_qp(model, cost, x0, N, c, d)
+    assert np.count_nonzero(lam > 1e-9) >= 1  # the bound binds
+    constraints = StateBound(model, c, d, only=int(cross_knot))
+    result = solve_constrained(model, cost, constraints, x0, np.zeros((N, 2)), EXACT, TIGHT)
+    scale = 1.0 + np.abs(expected).max()
+    # the multiplier method converges linearly; 1e-11 on the constraints gives ~1e-8 in U
+    np.testing.assert_allclose(result.ddp.us, expected, atol=1e-7 * scale)
+    assert result.feasible and result.violation <= 1e-11
+    column = 1 if cross_knot else 0
+    knots = slice(0, N) if cross_knot else slice(1, N + 1)
+    # the multipliers, the next solve's warm start, are the QP's to 1e-3 of the largest: they
+    # are lambda + rho g with rho up to 1e9, so the inner solves' ~1e-12 in g shows, and
+    # adjacent active knots make them ill-conditioned (measured up to 2.4e-4)
+    mult = result.multipliers[knots, column]
+    np.testing.assert_allclose(mult, lam, atol=1e-3 * lam.max())
+    assert np.all(mult >= 0)
+
+
+def test_inactive_constraints_change_nothing_bit_for_bit():
+    rng = np.random.default_rng(3)
+    model, cost = random_lq_problem(rng)
+    x0 = rng.normal(size=model.nx)
+    us0 = rng.normal(size=(N, model.nu))
+    settings_ = DDPSettings(max_iterations=3)
+    free = DDP(model, cost, settings_).solve(x0, us0)
+    far = StateBound(model, np.ones(model.nx), 1e6)
+    result = solve_constrained(model, cost, far, x0, us0, settings_, ALSettings())
+    np.testing.assert_array_equal(result.ddp.us, free.us)
+    np.testing.assert_array_equal(result.ddp.xs, free.xs)
+    assert result.cost == free.cost and result.outer_iterations == 1
+    assert not result.multipliers.any() and result.penalty == ALSettings().penalty_initial
+
+
+def test_the_penalty_terms_gradient_is_that_of_the_total():
+    # the augmented cost's first derivatives against central differences of its total, with
+    # some constraints active and some multipliers positive
+    rng = np.random.default_rng(7)
+    model, cost = random_lq_problem(rng, nx=3, nu=2)
+    n = 6
+    x0, us = rng.normal(size=3), rng.normal(size=(n, 2))
+    xs = model.rollout(x0, us)
+    c = rng.normal(size=3)
+    constraints = StateBound(model, c, float(np.median(xs[1:] @ c)), only=1)
+    lam = np.abs(rng.normal(size=(n + 1, 2))) * (rng.random((n + 1, 2)) < 0.5)
+    lam[:, 0] = 0.0
+    al = AugmentedLagrangianCost(cost, constraints, lam, 5.0)
+    As, Bs = model.linearize_trajectory(xs, us)
+    d = al.derivatives(xs, us, As, Bs)
+    # the total as a function of the controls; its gradient by the adjoint of the dynamics
+    lam_x = d.lx[n]
+    grad = np.zeros((n, 2))
+    for k in range(n - 1, -1, -1):
+        grad[k] = d.lu[k] + Bs[k].T @ lam_x
+        lam_x = d.lx[k] + As[k].T @ lam_x
+    h = 1e-6
+    for k in range(n):
+        for j in range(2):
+            up, down = us.copy(), us.copy()
+            up[k, j] += h
+            down[k, j] -= h
+            fd = al.total(model.rollout(x0, up), up) - al.total(model.rollout(x0, down), down)
+            # the penalty is C1 with a kink in its second derivative: central differences
+            # are exact to O(h) there, ~1e-6 relative
+            assert fd / (2 * h) == pytest.approx(grad[k, j], rel=1e-5, abs=1e-6)
+
+
+def test_bad_settings_and_multipliers_are_refused():
+    with pytest.raises(ValueError, match="max_outer: must be an integer >= 1"):
+        ALSettings(max_outer=0)
+    with pytest.raises(ValueError, match="penalty_initial: must be a finite number > 0"):
+        ALSettings(penalty_initial=-1.0)
+    with pytest.raises(ValueError, match="penalty_max: must be finite and >= penalty_initial"):
+        ALSettings(penalty_initial=10.0, penalty_max=1.0)
+    with pytest.raises(ValueError, match="tolerance"):
+        ALSettings(tolerance=float("nan"))
+    rng = np.random.default_rng(0)
+    model, cost = random_lq_problem(rng)
+    constraints = StateBound(model, np.ones(model.nx), 1.0)
+    args = (model, cost, constraints, np.zeros(model.nx), np.zeros((N, model.nu)), EXACT, TIGHT)
+    with pytest.raises(ValueError, match="multipliers: expected finite entries >= 0"):
+        solve_constrained(*args, multipliers=-np.ones((N + 1, 2)))
+    with pytest.raises(ValueError, match="multipliers"):
+        solve_constrained(*args, multipliers=np.zeros((N, 2)))
+    with pytest.raises(ValueError, match="penalty: must be a finite number > 0"):
+        solve_constrained(*args, penalty=0.0)
