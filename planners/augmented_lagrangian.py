@@ -37,13 +37,15 @@ from planners.ddp import DDP, CostDerivatives, DDPResult, DDPSettings
 class ALSettings:
     """Outer-loop settings; the constraints are dimensionless (in units of their limits)."""
 
-    max_outer: int = 4  # DDP solves per call at most
+    max_outer: int = 8  # DDP solves per call at most
     # [cost units] initial rho: a 1 % violation then costs rho / 2 1e-4 = 0.05 before the
     # multiplier grows; eq. 67 costs of a cycle are 1e2-1e4
     penalty_initial: float = 1e3
     penalty_factor: float = 10.0  # rho *= this after a solve that leaves a violation ...
     progress: float = 0.25  # ... above this fraction of the previous solve's (the usual rule)
-    penalty_max: float = 1e8  # rho stops growing here (the Q_uu conditioning)
+    # rho stops growing here: beyond, Q_uu is conditioned so badly that the plans break
+    # (1e8 flew 264 cut commands on the slalom, 1e5 none)
+    penalty_max: float = 1e5
     tolerance: float = 1e-3  # largest violation [-] accepted as feasible (relative to a limit)
 
     def __post_init__(self) -> None:
@@ -100,6 +102,29 @@ class AugmentedLagrangianCost:
         np.add.at(luu, k, rho * gu[:, :, None] * gu[:, None, :])
         np.add.at(lux, k, rho * gu[:, :, None] * gx_k[:, None, :])
         return CostDerivatives(lx=lx, lu=lu, lxx=lxx, luu=luu, lux=lux)
+
+
+class ConstraintStack:
+    """Several constraint sets side by side: columns in order, names joined."""
+
+    def __init__(self, *sets) -> None:
+        self.sets = sets
+        self.names = tuple(n for s in sets for n in s.names)
+        self.units = tuple(getattr(s, "unit", "") for s in sets for _ in s.names)
+        self.size = len(self.names)
+        self._starts = np.cumsum([0] + [s.size for s in sets])
+
+    def evaluate(self, xs, us) -> np.ndarray:
+        return np.hstack([s.evaluate(xs, us) for s in self.sets])
+
+    def jacobians(self, xs, us, As, Bs, knots, which):
+        gx = np.zeros((len(knots), xs.shape[1]))
+        gu = np.zeros((len(knots), us.shape[1]))
+        for s, start, stop in zip(self.sets, self._starts[:-1], self._starts[1:], strict=True):
+            mine = (which >= start) & (which < stop)
+            if mine.any():
+                gx[mine], gu[mine] = s.jacobians(xs, us, As, Bs, knots[mine], which[mine] - start)
+        return gx, gu
 
 
 @dataclass(frozen=True)

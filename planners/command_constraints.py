@@ -41,6 +41,7 @@ class CommandLimitConstraints:
 
     names = CONSTRAINT_NAMES
     size = len(CONSTRAINT_NAMES)
+    unit = "of the squared limit"
 
     def __init__(
         self, model, speed, horizontal_acceleration, vertical_acceleration, velocity_input

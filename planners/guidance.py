@@ -49,13 +49,14 @@ from typing import Any, Literal
 import numpy as np
 
 from planners._validation import in_closed_interval, positive
-from planners.augmented_lagrangian import ALSettings, solve_constrained
-from planners.command_constraints import CONSTRAINT_NAMES, CommandLimitConstraints
+from planners.augmented_lagrangian import ALSettings, ConstraintStack, solve_constrained
+from planners.command_constraints import CommandLimitConstraints
 from planners.cost import TrackingCost, TrackingWeights
 from planners.ddp import DDP, DDPResult, DDPSettings
 from planners.discretization import Discretization
 from planners.errors import IntegrationError
 from planners.euler import EulerDiscretization
+from planners.obstacle_constraints import ObstacleConstraints
 from planners.systems import SlungLoadPointMass
 from planners.variational import MidpointVI
 from slung_env.controllers import ControllerBase
@@ -71,6 +72,7 @@ from slung_env.observation import (
     WIND_ESTIMATE,
     make_action,
 )
+from slung_env.sim.command_limits import CommandLimits
 
 DiscretizationName = Literal["vi", "euler"]
 # [-] how far the load estimate's distance from the hook may be off the cable length, as a
@@ -86,6 +88,23 @@ WIND_BOUND = 30.0
 # squared limit (0.05 % of the limit), and the command is the plan's knot 0 exactly; 1 % keeps
 # the environment's cut (which counts any excess) from ever seeing a planned command
 LIMIT_MARGIN = 0.99
+# [-] the same for the speed: the flight controller overshoots a commanded speed (measured up
+# to 2.2 %: 5.06 m/s flown after a 4.95 m/s plan on waypoint_ridge), and the command's speed is
+# the measured one (knot 0), so the plan keeps 5 % clear
+SPEED_MARGIN = 0.95
+
+
+def planned_limits(limits: CommandLimits) -> np.ndarray:
+    """(3,) the speed [m/s] and horizontal and vertical acceleration [m/s^2] planned to."""
+    return np.array(
+        [
+            SPEED_MARGIN * limits.speed,
+            LIMIT_MARGIN * limits.horizontal_acceleration,
+            LIMIT_MARGIN * limits.vertical_acceleration,
+        ]
+    )
+
+
 DISCRETIZATIONS: dict[str, type[Discretization]] = {
     "vi": MidpointVI,
     "euler": EulerDiscretization,
@@ -138,15 +157,12 @@ class Plan:
         return us
 
     def shifted_multipliers(self, t: float) -> np.ndarray | None:
-        """The multipliers at knots t + k dt (N+1 of them), zero past the plan's end."""
+        """The multipliers at knots t + k dt (N+1 of them), the last knot's past the plan's end
+        (the new end knot meets what the old one did, e.g. an obstacle the terminal cost
+        pulls it into)."""
         if self.multipliers is None:
             return None
-        n = self.horizon
-        idx = self._knots_from(t, n + 1)
-        out = np.zeros_like(self.multipliers)
-        inside = (idx >= 0) & (idx <= n)
-        out[inside] = self.multipliers[idx[inside]]
-        return out
+        return self.multipliers[np.clip(self._knots_from(t, self.horizon + 1), 0, self.horizon)]
 
     def shifted_states(self, t: float) -> np.ndarray:
         """The states at knots t + k dt (N+1 of them) from this plan, its last past its end:
@@ -385,15 +401,18 @@ class DDPGuidance(RecedingHorizonGuidance):
     ddp : DDPSettings
         Solver settings; default the paper's (5 iterations, Armijo kappa 1e-5, beta 0.7, 15).
     command_limits : bool
-        Plan inside the flight controller's limits (`Task.command_limits`, shrunk by
-        `LIMIT_MARGIN`): the speed and the horizontal and vertical acceleration of every knot
-        the command is taken from (planners.command_constraints), by the augmented Lagrangian
-        around the DDP (planners.augmented_lagrangian), its multipliers carried from cycle to
-        cycle. A plan that never reaches a limit is the unconstrained plan, bit for bit. A plan
-        left above a limit (the limits cannot all hold, e.g. the vehicle already flies faster)
-        is flown, the least-violating found, with `diagnostics["plan_limits_ok"]` False and the
-        worst entry in `diagnostics["plan_limits_message"]`. False: the paper's unconstrained
-        DDP, the environment cutting what exceeds the limits.
+        Plan inside the flight controller's limits (`Task.command_limits` shrunk by
+        `SPEED_MARGIN` and `LIMIT_MARGIN`: `planned_limits`): the speed and the horizontal and
+        vertical acceleration of every knot the command is taken from
+        (planners.command_constraints), by the augmented Lagrangian around the DDP
+        (planners.augmented_lagrangian). Its multipliers carry from cycle to cycle; its
+        penalty starts afresh each cycle (a large one carried on conditions Q_uu badly). A
+        plan that never reaches a limit is the unconstrained plan, bit for bit. A plan left
+        above a limit (they cannot all hold, e.g. the vehicle already flies faster) is
+        flown, the least violating found, with `diagnostics["plan_limits_ok"]` False and the
+        worst entry in `diagnostics["plan_limits_message"]`. False: the paper's
+        unconstrained DDP, the environment cutting what exceeds the limits. The task's
+        obstacles are constraints too, whatever this flag (planners.obstacle_constraints).
     limits : ALSettings
         The outer loop's settings (planners.augmented_lagrangian).
     """
@@ -433,17 +452,24 @@ class DDPGuidance(RecedingHorizonGuidance):
     def _setup(self, task: Task) -> None:
         self.model = self._model()
         self.last_result = None
-        limits = task.command_limits
-        self._limits = LIMIT_MARGIN * np.array(
-            [limits.speed, limits.horizontal_acceleration, limits.vertical_acceleration]
-        )
-        self._penalty = None
+        self._limits = planned_limits(task.command_limits)
 
     def _model(self) -> Discretization:
         """The discretization of the current self.system (its air velocity changes)."""
         if self.discretization == "vi":
             return MidpointVI(self.system, self.dt, self.alpha)
         return EulerDiscretization(self.system, self.dt)
+
+    def _constraints(self, model: Discretization, trim: np.ndarray) -> ConstraintStack | None:
+        """The plan's constraints: the command limits (if asked) and the task's obstacles."""
+        sets = []
+        if self.command_limits:
+            sets.append(CommandLimitConstraints(model, *self._limits, trim))
+        if len(self.task.obstacles):
+            sets.append(
+                ObstacleConstraints(self.task.obstacles, self.task.clearance, model.nx, model.nu)
+            )
+        return ConstraintStack(*sets) if sets else None
 
     def _solve(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[Plan, SolveReport]:
         if self.model.system is not self.system:
@@ -459,8 +485,8 @@ class DDPGuidance(RecedingHorizonGuidance):
         cost = TrackingCost(model, self.weights, q_ref, v_ref, trim)
         diagnostics: dict[str, Any] = {}
         multipliers = None
-        if self.command_limits:
-            constraints = CommandLimitConstraints(model, *self._limits, trim)
+        constraints = self._constraints(model, trim)
+        if constraints is not None:
             constrained = solve_constrained(
                 model,
                 cost,
@@ -470,22 +496,27 @@ class DDPGuidance(RecedingHorizonGuidance):
                 self.ddp_settings,
                 self.limit_settings,
                 multipliers=None if self.plan is None else self.plan.shifted_multipliers(t),
-                penalty=self._penalty,
             )
             result, plan_cost = constrained.ddp, constrained.cost
             multipliers = constrained.multipliers
-            self._penalty = constrained.penalty
             knot, which = constrained.worst
+            if constrained.feasible:
+                message = ""
+            elif constraints.units[which] == "m":
+                message = (
+                    f"{constraints.names[which]} short by {constrained.violation:.3g} m "
+                    f"at knot {knot}"
+                )
+            else:
+                message = (
+                    f"{constraints.names[which]} above its limit by "
+                    f"{100 * constrained.violation:.2g} % (of the squared limit) at knot {knot}"
+                )
             diagnostics.update(
                 plan_limits_ok=constrained.feasible,
                 plan_limits_violation=constrained.violation,
                 plan_limits_outer=constrained.outer_iterations,
-                plan_limits_message=""
-                if constrained.feasible
-                else (
-                    f"{CONSTRAINT_NAMES[which]} above its limit by "
-                    f"{100 * constrained.violation:.2g} % (of the squared limit) at knot {knot}"
-                ),
+                plan_limits_message=message,
             )
         else:
             result = DDP(model, cost, self.ddp_settings).solve(x0, us_init)

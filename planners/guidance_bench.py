@@ -4,7 +4,8 @@ One guidance cycle (N = 120, dt = 0.1 s) from a load kicked to 10 ft/s, cold sta
 trim, side by side in one process (`planners.integrator_bench.measure`): VI-DDP and Euler-DDP
 (up to 5 DDP iterations with the Armijo search, or the paper's stop rule), VI-DDP inside the
 command limits (planners.augmented_lagrangian: the default limits, which this plan does not
-reach, and tight ones that bind), crocoddyl's FDDP on
+reach, tight ones that bind, and the default limits with a pole in the load's way),
+crocoddyl's FDDP on
 the equivalent problem (the optional `bench` extra), and acados (the optional `acados` extra):
 one SQP real-time iteration and a converged SQP, with RK4 and with the VI as discrete
 dynamics. Each row gives its plan's eq. 67 cost, so that time is read beside what it buys.
@@ -16,30 +17,28 @@ from functools import partial
 
 import numpy as np
 
-from planners.augmented_lagrangian import ALSettings, solve_constrained
+from planners.augmented_lagrangian import ALSettings, ConstraintStack, solve_constrained
 from planners.command_constraints import CommandLimitConstraints
 from planners.cost import TrackingCost, TrackingWeights
 from planners.euler import EulerDiscretization
-from planners.guidance import LIMIT_MARGIN
+from planners.guidance import planned_limits
 from planners.integrator_bench import QUICK_REPEATS, REPEATS, BenchRow, measure
+from planners.obstacle_constraints import ObstacleConstraints
 from planners.systems import SlungLoadPointMass
 from planners.variational import MidpointVI
 from slung_env.evaluation.benchmarks import BenchmarkTable
+from slung_env.maneuvers.obstacles import Obstacles, Pole
 from slung_env.sim.command_limits import DEFAULT_COMMAND_LIMITS
 from slung_env.units import FT
 
 HORIZON_KNOTS = 120  # N, the paper's 12 s horizon at dt = 0.1 s (Sec. 6.1)
 GUIDANCE_DT = 0.1  # [s], Sec. 6.1
-# [m/s, m/s^2, m/s^2] the planners' command limits (Task.command_limits with LIMIT_MARGIN):
+# [m/s, m/s^2, m/s^2] the planners' command limits (Task.command_limits with the margins):
 # the kicked load's plan stays inside them, so their row is the constraints' overhead ...
-DEFAULT_LIMITS = tuple(
-    LIMIT_MARGIN * x
-    for x in (
-        DEFAULT_COMMAND_LIMITS.speed,
-        DEFAULT_COMMAND_LIMITS.horizontal_acceleration,
-        DEFAULT_COMMAND_LIMITS.vertical_acceleration,
-    )
-)
+DEFAULT_LIMITS = tuple(planned_limits(DEFAULT_COMMAND_LIMITS))
+# a pole 2 m ahead of where the kicked load swings (the free plan's load passes within 0.2 m
+# of its axis), to keep 1 m from: the obstacle constraints active
+POLE_AHEAD = Obstacles((Pole((4.0, 0.0), 1.0, 60.0, "pole"),))
 TIGHT_LIMITS = (0.5, 0.4, 0.2)  # ... these bind (the free plan: 0.79 m/s, 0.74, 0.30 m/s^2)
 
 
@@ -71,8 +70,13 @@ def _guidance_cases(exact_iterations: bool):
         ddp = DDP(model, cost, settings)
         cases.append((label, name, 1, partial(_ddp_plan, ddp, x0, us0)))
         if exact_iterations and name == "VI-DDP":
-            for limits, what in ((DEFAULT_LIMITS, "limits"), (TIGHT_LIMITS, "tight limits")):
-                constraints = CommandLimitConstraints(model, *limits, trim)
+            pole = ObstacleConstraints(POLE_AHEAD, 1.0, model.nx, model.nu)
+            for constraints, what in (
+                (CommandLimitConstraints(model, *DEFAULT_LIMITS, trim), "limits"),
+                (CommandLimitConstraints(model, *TIGHT_LIMITS, trim), "tight limits"),
+                (ConstraintStack(CommandLimitConstraints(model, *DEFAULT_LIMITS, trim), pole),
+                 "limits, a pole ahead"),
+            ):  # fmt: skip
                 plan = partial(_limited_plan, model, cost, constraints, settings, x0, us0)
                 cases.append((label, f"VI-DDP, {what}", 1, plan))
     if exact_iterations:

@@ -17,7 +17,14 @@ from gymnasium import spaces
 
 from slung_env.controllers import ControllerBase
 from slung_env.episode import Latency, fly_episode
-from slung_env.maneuvers import MANEUVER_DEFAULTS, MANEUVER_NAMES, Kick, Task, make_maneuver
+from slung_env.maneuvers import (
+    MANEUVER_DEFAULTS,
+    MANEUVER_NAMES,
+    Kick,
+    Task,
+    body_clearance,
+    make_maneuver,
+)
 from slung_env.objective import TrackingWeights, running_cost_terms
 from slung_env.observation import (
     LOAD_POSITION,
@@ -114,7 +121,8 @@ class SlungLoadEnv(gym.Env):
     Theodorou and Johnson, Secs. 4, 7). Each step is one guidance period (0.1 s): the agent
     commands the vehicle trajectory that the vehicle's flight controller tracks (the paper's
     Fig. 7 architecture), and the world advances its 6-DOF vehicle, flexible line, rigid bucket
-    and wind (`slung_env.sim`).
+    and wind (`slung_env.sim`). Some maneuvers place obstacles (poles, walls) that the load, the
+    line and the vehicle must not touch (`Task.obstacles`, docs/obstacles.md).
 
     ## Action Space
     `Box(9,)` float64: the vehicle's commanded position [m], velocity [m/s] and acceleration
@@ -165,10 +173,12 @@ class SlungLoadEnv(gym.Env):
     wind.
 
     ## Episode End
-    Termination: ground contact of the vehicle or the load (z >= 0), or a non-finite state
-    (`info["failure"]` says which). Truncation: the env truncates itself at the first step at or
-    after the maneuver's end (`episode_steps` steps, whatever `guidance_period` and `duration`);
-    `gym.make` of a registered id adds a TimeLimit at that same step, so that
+    Termination: ground contact of the vehicle or the load (z >= 0), a collision with one of
+    the maneuver's obstacles (the load, the line or the vehicle in contact: `info["clearance"]`
+    < 0; the maneuver's `clearance` margin is for the planners, not a failure), or a
+    non-finite state (`info["failure"]` says which). Truncation: the env truncates itself at the
+    first step at or after the maneuver's end (`episode_steps` steps, whatever `guidance_period`
+    and `duration`); `gym.make` of a registered id adds a TimeLimit at that same step, so that
     `env.spec.max_episode_steps` tells it (the registered specs carry none). After either,
     `step` raises RuntimeError until `reset()`.
 
@@ -183,7 +193,8 @@ class SlungLoadEnv(gym.Env):
     | name | type | default | meaning |
     |---|---|---|---|
     | maneuver | str or tuple | "hover" | "hover", "waypoint", "circle", "waypoint_smooth", |
-    | | | | "waypoint_fast"; a tuple of names: one is drawn at every reset |
+    | | | | "waypoint_fast", "waypoint_ridge" (over a wall), "slalom" (around poles); |
+    | | | | a tuple of names: one is drawn at every reset |
     | kicks | tuple of Kick / None | None | override the maneuver's load kicks |
     | duration | float [s] / None | None | the episode's length; later kicks are dropped |
     | wind_speed | float [m/s] | 0.0 | steady wind speed |
@@ -210,7 +221,12 @@ class SlungLoadEnv(gym.Env):
     | truth | the true state after the step (`Truth` as a dict) |
     | cost | the step's eq. 67 terms, each integrated over the step: position, velocity, control |
     | saturated | the command limits hit (0-3): speed, horizontal, vertical acceleration |
-    | failure | "" or why the episode terminated ("ground contact", the simulator's error) |
+    | failure | "" or why the episode terminated ("ground contact", "collision: load with |
+    | | obstacle 'ridge'", the simulator's error) |
+    | clearance | [m] the smallest clearance of load, line and vehicle from the obstacles (< 0: |
+    | | contact; inf without obstacles; `slung_env.maneuvers.obstacles.body_clearance`) |
+    | clearance_body | which has it: "load", "line" or "vehicle" ("" without obstacles) |
+    | clearance_obstacle | the nearest obstacle's name ("" without obstacles) |
     | cable_tension | (segments,) [N] the line's segment tensions, hook first |
     | slack | whether a line segment is slack |
     | frames | camera frames processed since reset (count) |
@@ -223,6 +239,9 @@ class SlungLoadEnv(gym.Env):
     - v0: first version. Since its release the vertical acceleration is limited too (3.72 m/s^2,
       counted in `saturated`, now 0-3); no shipped controller commands that much, so their
       results are unchanged and the version was kept.
+    - v0, since: obstacles (docs/obstacles.md): the maneuvers "waypoint_ridge" and "slalom", the
+      collision termination and the `clearance` info keys; the other maneuvers have none, so
+      their episodes are unchanged.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -458,9 +477,16 @@ class SlungLoadEnv(gym.Env):
         terms = {k: 0.5 * (before[k] + after[k]) * self.guidance_period for k in before}
         reward = -float(sum(terms.values()))
         ground = bool(self._truth.vehicle_position[2] >= 0 or self._truth.load_position[2] >= 0)
-        terminated = bool(failure) or ground
+        truth = self._truth
+        clearance, body, obstacle = body_clearance(
+            self.task.obstacles, truth.vehicle_position, truth.hook_position, truth.load_position
+        )
+        collision = clearance < 0.0
+        terminated = bool(failure) or ground or collision
         if ground and not failure:
             failure = "ground contact"
+        if collision and not failure:
+            failure = f"collision: {body} with obstacle {obstacle!r}"
         if failure:
             reward = -float(np.abs(reward)) if np.isfinite(reward) else -1e6
         info = {
@@ -470,6 +496,9 @@ class SlungLoadEnv(gym.Env):
             "failure": failure,
             "cable_tension": self._truth.cable_tension,
             "slack": self._truth.slack,
+            "clearance": float(clearance),
+            "clearance_body": body,
+            "clearance_obstacle": obstacle,
         }
         truncated = not terminated and self._truth.time >= self.task.episode_length - 1e-9
         self._ended = "terminated" if terminated else "truncated" if truncated else ""
@@ -491,6 +520,7 @@ class SlungLoadEnv(gym.Env):
             self.task.load_reference(t).position,
             self.task.vehicle_reference(t).position,
             t,
+            self.task.obstacles,
         )
         if self._camera is None or self._camera.last_frame is None:
             return scene

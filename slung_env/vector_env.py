@@ -15,7 +15,10 @@ episode) run in Python; steps never do per-env Python.
 
 Modes: "synthetic" and "true" observations. "camera" renders and searches a 1360 x 1024 frame
 per env and step and is refused here: use `vectorization_mode="sync"` or "async" for it.
-`charge_latency` needs a controller's compute time per call and is refused too.
+`charge_latency` needs a controller's compute time per call and is refused too, and so is a
+maneuver with obstacles ("waypoint_ridge", "slalom"): the compiled step does not check
+collisions yet (use the sync or async vector env); without obstacles `info["clearance"]` is
+inf, as in the single env.
 
 Autoreset: gymnasium's next-step mode (default) or same-step (`autoreset_mode=
 AutoresetMode.SAME_STEP`, with `info["final_obs"]` and `info["final_info"]`).
@@ -76,7 +79,8 @@ _OBSERVED = (
     "wind_estimate",
 )  # fmt: skip  (SensedState fields, obs_* in BatchState)
 # the keys of a step's info that a reset's info lacks (the truth is in both)
-_STEP_KEYS = ("cost", "saturated", "failure", "cable_tension", "slack", "frames", "detections",
+_STEP_KEYS = ("cost", "saturated", "failure", "clearance", "clearance_body",
+              "clearance_obstacle", "cable_tension", "slack", "frames", "detections",
               "detection", "compute_time", "wind_resets")  # fmt: skip
 _ESTIMATOR_FAILURE = "the load estimator's covariance stopped being positive definite"
 
@@ -130,6 +134,13 @@ class SlungLoadVectorEnv(VectorEnv):
             )
         if first.render_mode is not None:
             raise ValueError("render_mode: the batched env does not render; must be None")
+        with_obstacles = [m.name for m in first.maneuvers if len(m.obstacles)]
+        if with_obstacles:
+            raise ValueError(
+                f"maneuver: {', '.join(map(repr, with_obstacles))} has obstacles, which the "
+                "batched env does not check for collisions yet; use gym.make_vec(..., "
+                "vectorization_mode='sync') or 'async', or a maneuver without obstacles"
+            )
         try:
             self.autoreset_mode = AutoresetMode(autoreset_mode)
         except ValueError:
@@ -367,11 +378,16 @@ class SlungLoadVectorEnv(VectorEnv):
             cost[term], cost[f"_{term}"] = masked(s.step_cost[:, j]), active.copy()
         failure = np.full(self.num_envs, None, dtype=object)
         failure[active] = failures[active]
+        no_obstacle = np.full(self.num_envs, None, dtype=object)  # "" as the single env's
+        no_obstacle[active] = ""
         fields = {
             "truth": truth,
             "cost": cost,
             "saturated": masked(s.saturated),
             "failure": failure,
+            "clearance": masked(np.full(self.num_envs, np.inf)),  # no obstacles (refused)
+            "clearance_body": no_obstacle,
+            "clearance_obstacle": no_obstacle.copy(),
             "cable_tension": masked(s.cable_tension),
             "slack": masked(np.any(s.cable_tension <= 0.0, axis=1)),
             "frames": masked(s.frames),
@@ -413,6 +429,9 @@ class SlungLoadVectorEnv(VectorEnv):
             "cost": {term: float(s.step_cost[i, j]) for j, term in enumerate(_COST_TERMS)},
             "saturated": int(s.saturated[i]),
             "failure": str(failures[i]),
+            "clearance": float("inf"),
+            "clearance_body": "",
+            "clearance_obstacle": "",
             "cable_tension": s.cable_tension[i].copy(),
             "slack": bool(np.any(s.cable_tension[i] <= 0.0)),
             "frames": int(s.frames[i]),

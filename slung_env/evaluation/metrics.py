@@ -1,6 +1,9 @@
 """Episode metrics from a trace (`slung_env.evaluation.trace`), all scored on the TRUE state.
 
 Tracking error e(t) = load - load reference; "xy" is its horizontal norm, the paper's measure.
+Obstacles: `min_clearance_m` is the smallest clearance of load, line and vehicle over the steps
+(NaN without obstacles), `collisions` 1 if the episode ended in a collision (a clearance < 0,
+which the env terminates on), else 0 (docs/obstacles.md#metrics).
 Values are in SI with feet beside them where the paper quotes feet. A metric that does not
 apply (no kick, a window past the end) is NaN, never a made-up number.
 
@@ -150,6 +153,11 @@ def episode_metrics(
     m["slack_fraction"] = float(np.mean(slack)) if slack.size else float("nan")
     m["min_hook_tension_n"] = _min(trace["hook_tension"])
     m["saturated_steps"] = float(np.count_nonzero(trace["saturated"]))
+    # a trace stored before the clearance column: no obstacles (trace.ADDED_COLUMNS)
+    clearance = trace.get("clearance", np.full(trace["reward"].shape, np.inf))
+    finite_clearance = clearance[np.isfinite(clearance)]
+    m["min_clearance_m"] = _min(finite_clearance)
+    m["collisions"] = float(clearance.size > 0 and bool(clearance[-1] < 0.0))
 
     est = trace["load_estimate_position"] - trace["load_position"]
     est_xy = np.linalg.norm(est[:, :2], axis=1)

@@ -69,7 +69,7 @@ RANDOMIZATIONS: dict[str, DomainRandomization | None] = {
     "off": None,
     "mass_length": DomainRandomization(load_mass=(2.5, 6.0), cable_length=(12.0, 16.0)),
 }
-BUILTIN_STUDIES = ("paper", "quick", "robustness")
+BUILTIN_STUDIES = ("paper", "quick", "robustness", "obstacles")
 
 
 def _wind_speed(field_name: str, value: Any) -> float:

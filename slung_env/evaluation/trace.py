@@ -21,9 +21,14 @@ steps between them (commands, rewards, compute times).
 | reward | (K,) | - | the env's reward (minus the eq. 67 running cost over the step) |
 | cost_position, cost_velocity, cost_control | (K,) | - | the eq. 67 terms over the step |
 | saturated | (K,) | - | command entries the env saturated |
+| clearance | (K,) | m | info["clearance"]: load, line, vehicle from obstacles (inf: none) |
 
 A trace that cannot be read (not a zip, truncated, a column missing, a bad checksum) raises
 `TraceError`, which names the file; `trace_problem` says what is wrong without raising.
+
+Columns added after traces were first stored (`ADDED_COLUMNS`: "clearance") may be missing
+from an older file: it stays valid, and `read_trace` fills them with the value they had then
+(inf: no obstacles), so old run directories resume and report without re-running an episode.
 """
 
 from __future__ import annotations
@@ -59,8 +64,11 @@ STEP_COLUMNS = {  # name -> trailing shape, one per step between samples
     "cost_velocity": (),
     "cost_control": (),
     "saturated": (),
+    "clearance": (),
 }
 COST_TERMS = ("position", "velocity", "control")
+# step columns that traces stored before them lack -> the value they stand for there
+ADDED_COLUMNS = {"clearance": np.inf}  # no obstacle maneuver existed: nothing to clear
 
 
 class TraceRecorder:
@@ -110,6 +118,7 @@ class TraceRecorder:
         for term in COST_TERMS:
             s[f"cost_{term}"][k] = info["cost"][term]
         s["saturated"][k] = info["saturated"]
+        s["clearance"][k] = info["clearance"]
         self.steps += 1
 
     def columns(self) -> dict[str, np.ndarray]:
@@ -144,7 +153,7 @@ def trace_problem(path: Path) -> str | None:
     try:
         with zipfile.ZipFile(path) as archive:
             names = {n.removesuffix(".npy") for n in archive.namelist()}
-            missing = sorted((set(STATE_COLUMNS) | set(STEP_COLUMNS)) - names)
+            missing = sorted((set(STATE_COLUMNS) | set(STEP_COLUMNS)) - names - set(ADDED_COLUMNS))
             if missing:
                 return f"{path}: unreadable trace (columns missing: {', '.join(missing)})"
             bad = archive.testzip()
@@ -157,10 +166,19 @@ def trace_problem(path: Path) -> str | None:
 
 def read_trace(path: Path, columns: tuple[str, ...] | None = None) -> dict[str, np.ndarray]:
     """The columns (default: all) of a trace file, loaded into memory (one episode); a file
-    that cannot be read raises `TraceError` naming it."""
+    that cannot be read raises `TraceError` naming it. An `ADDED_COLUMNS` column an older file
+    lacks is filled with its value, one per step."""
     path = Path(path)
     try:
         with np.load(path) as data:
-            return {k: data[k] for k in (data.files if columns is None else columns)}
+            names = data.files
+            wanted = [*names, *(k for k in ADDED_COLUMNS if k not in names)]
+            out = {}
+            for k in wanted if columns is None else columns:
+                if k in ADDED_COLUMNS and k not in names:  # an older trace: its value then
+                    out[k] = np.full(data["reward"].shape[0], ADDED_COLUMNS[k])
+                else:
+                    out[k] = data[k]
+            return out
     except _READ_ERRORS as err:
         raise TraceError(f"{path}: unreadable trace ({type(err).__name__}: {err})") from None

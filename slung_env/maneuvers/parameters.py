@@ -1,4 +1,5 @@
-"""The nominal parameters of the paper's maneuvers (Sec. 7, Sec. 9); `make_maneuver` overrides."""
+"""The nominal parameters of the paper's maneuvers (Sec. 7, Sec. 9) and of ours (the fast, the
+obstacle ones: docs/obstacles.md#the-obstacle-maneuvers); `make_maneuver` overrides."""
 
 from __future__ import annotations
 
@@ -15,6 +16,8 @@ __all__ = [
     "CircleParams",
     "FastWaypointParams",
     "HoverParams",
+    "RidgeWaypointParams",
+    "SlalomParams",
     "SmoothWaypointParams",
     "WaypointParams",
 ]
@@ -78,3 +81,31 @@ class CircleParams:
     direction: Direction = "clockwise"  # E: the paper does not say; starts heading north
     duration: float = 90.0  # [s] E: 75 s lap plus 10 s to settle
     kicks: tuple[Kick, ...] = ()  # Sec. 7: none
+
+
+@dataclass(frozen=True)
+class RidgeWaypointParams(WaypointParams):
+    """Maneuver 2 over a wall (ours): a `Wall` across the straight path at its midpoint,
+    perpendicular to it, higher than the load flies; `make_maneuver` overrides."""
+
+    wall_length: float = 20.0  # [m] E: 10 m each side of the path, too wide to fly around
+    wall_thickness: float = 1.0  # [m] E: a thin ridge, crossed in ~0.3 s at 10 ft/s
+    wall_height: float = 23.0  # [m] E: 3 m above the 20 m load: it must climb (plus clearance)
+    clearance: float = 1.0  # [m] E: the margin load, line and vehicle keep from the wall
+
+
+@dataclass(frozen=True)
+class SlalomParams(WaypointParams):
+    """A straight line north past three poles standing on it, staggered east and west (ours);
+    `make_maneuver` overrides."""
+
+    end: ArrayLike = (60.0, 0.0, -LOAD_ALTITUDE)  # (3,) [m] E: 60 m north, room for 3 poles
+    duration: float = 55.0  # [s] E: 5 s hover, 24.7 s of motion plus ~25 s to settle
+    poles: tuple[tuple[float, float], ...] = (  # (north, east) [m] of each pole's axis; E: every
+        (15.0, 1.0),  # 15 m, a quarter of the line; each overlaps the straight reference,
+        (30.0, -1.0),  # 1 m east or west of it, so the load must weave: first west of the
+        (45.0, 1.0),  # first pole, then east of the second, then west of the third
+    )
+    pole_radius: float = 1.5  # [m] E: a mast or a tree trunk with its branches
+    pole_height: float = 60.0  # [m] E: above the vehicle's 34 m: the only way is around
+    clearance: float = 1.0  # [m] E: the margin load, line and vehicle keep from the poles

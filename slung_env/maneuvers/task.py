@@ -9,9 +9,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from slung_env import GUIDANCE_PERIOD
-from slung_env._validation import positive, vector3
+from slung_env._validation import nonnegative, positive, vector3
 from slung_env.maneuvers.equality import ValueEquality
 from slung_env.maneuvers.maneuver import Maneuver
+from slung_env.maneuvers.obstacles import NO_OBSTACLES, Obstacles
 from slung_env.maneuvers.references import Reference, ReferenceSample
 from slung_env.sim.command_limits import DEFAULT_COMMAND_LIMITS, CommandLimits
 from slung_env.sim.lumped_drag import LOAD_DRAG
@@ -41,6 +42,10 @@ class Task(ValueEquality):
     command_limits : CommandLimits
         What the vehicle's flight controller can fly: the environment saturates commands
         beyond them (slung_env.sim.command_limits); planners plan inside them.
+    obstacles : Obstacles
+        The maneuver's obstacles (none by default; docs/obstacles.md).
+    clearance : float [m], >= 0
+        The margin the load, the line and the vehicle should keep from them (the maneuver's).
     """
 
     reference: Reference  # load reference; Sec. 7
@@ -53,6 +58,8 @@ class Task(ValueEquality):
     attachment_offset: np.ndarray = (0.0, 0.0, 0.0)  # (3,) [m] body frame; E: hook at the CoM
     load_drag: float = LOAD_DRAG  # [kg/m] bucket + half the line (sim.lumped_drag); E
     command_limits: CommandLimits = DEFAULT_COMMAND_LIMITS  # the default vehicle's
+    obstacles: Obstacles = NO_OBSTACLES  # the maneuver's; none in the paper
+    clearance: float = 0.0  # [m] the maneuver's margin from the obstacles
 
     def __post_init__(self) -> None:
         if not isinstance(self.reference, Reference):
@@ -76,10 +83,16 @@ class Task(ValueEquality):
             )
         offset = vector3("attachment_offset", self.attachment_offset)
         object.__setattr__(self, "attachment_offset", offset)
+        if not isinstance(self.obstacles, Obstacles):
+            raise ValueError(
+                f"obstacles: expected an Obstacles, got {type(self.obstacles).__name__} "
+                f"{self.obstacles!r}"
+            )
+        object.__setattr__(self, "clearance", nonnegative("clearance", self.clearance, "[m]"))
 
     @classmethod
     def from_maneuver(cls, maneuver: Maneuver, **nominal: Any) -> Task:
-        """Task of `maneuver`: its reference and duration, never its kicks.
+        """Task of `maneuver`: its reference, duration, obstacles and clearance, never its kicks.
 
         Parameters
         ----------
@@ -90,14 +103,21 @@ class Task(ValueEquality):
         """
         if not isinstance(maneuver, Maneuver):
             raise ValueError(f"maneuver: expected a Maneuver, got {type(maneuver)}")
-        allowed = [f.name for f in fields(cls) if f.name not in ("reference", "episode_length")]
+        own = ("reference", "episode_length", "obstacles", "clearance")
+        allowed = [f.name for f in fields(cls) if f.name not in own]
         unknown = sorted(set(nominal) - set(allowed))
         if unknown:
             raise ValueError(
-                f"{unknown[0]}: not a nominal Task field (reference and episode_length come "
-                f"from the maneuver); allowed: {', '.join(allowed)}"
+                f"{unknown[0]}: not a nominal Task field (reference, episode_length, obstacles "
+                f"and clearance come from the maneuver); allowed: {', '.join(allowed)}"
             )
-        return cls(reference=maneuver.reference, episode_length=maneuver.duration, **nominal)
+        return cls(
+            reference=maneuver.reference,
+            episode_length=maneuver.duration,
+            obstacles=maneuver.obstacles,
+            clearance=maneuver.clearance,
+            **nominal,
+        )
 
     def load_reference(self, t: ArrayLike) -> ReferenceSample:
         """Load reference at times `t` [s]; entries t.shape + (3,) [m, m/s, m/s^2]."""

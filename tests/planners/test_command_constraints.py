@@ -134,7 +134,9 @@ def test_vi_ddp_plans_inside_limits_its_free_plan_breaks():
     assert worst <= LIMIT_MARGIN * (1 + 5e-4)
     # the plans left above a limit are those started from a vehicle already faster than the
     # limit (its flight controller overshoots the commanded speed), and they say which
-    # (measured: 9 of the 200 cycles)
-    assert len(flagged) <= 12 and all(m.split()[0] in CONSTRAINT_NAMES for m in flagged)
-    # the environment then cuts less: measured 37 steps without, 16 with (the overshoot)
-    assert saturated < 0.5 * free_saturated
+    # (measured: 15 of the 200 cycles, speed at knot 1: the vehicle flies faster than the
+    # plan's 95 % and cannot slow down within one knot at 0.58 m/s^2)
+    assert len(flagged) <= 20 and all(m.split()[0] in CONSTRAINT_NAMES for m in flagged)
+    # the environment cuts nothing (37 steps without the limits): the speed is planned to 95 %,
+    # which the flight controller's overshoot (up to 2.2 %) stays below
+    assert free_saturated > 30 and saturated == 0

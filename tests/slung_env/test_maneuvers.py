@@ -459,6 +459,7 @@ def test_unknown_maneuver_lists_the_known_names():
     for name in MANEUVER_NAMES:
         assert name in str(info.value)
     known = {"hover", "waypoint", "circle", "waypoint_smooth", "waypoint_fast"}
+    known |= {"waypoint_ridge", "slalom"}  # with obstacles (test_obstacle_maneuvers.py)
     assert set(MANEUVER_NAMES) == known
 
 

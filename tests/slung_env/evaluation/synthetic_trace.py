@@ -15,7 +15,8 @@ def synthetic_trace(error_x, duration: float = 60.0, reference=None) -> dict[str
     """A hover at the origin (20 m up) whose load is off its reference by error_x(t) in x.
 
     error_x : callable t (K+1,) -> (K+1,) [m]; reference : callable t -> (K+1, 3) or None.
-    Everything else is exact: estimate = truth, thrust = trim, no slack, zero cost terms.
+    Everything else is exact: estimate = truth, thrust = trim, no slack, zero cost terms, no
+    obstacles (clearance inf).
     """
     t = np.arange(round(duration / PERIOD) + 1) * PERIOD
     k = t.size
@@ -39,4 +40,5 @@ def synthetic_trace(error_x, duration: float = 60.0, reference=None) -> dict[str
     cols["slack"] = np.zeros(k, bool)
     cols["compute_time"] = np.full(k - 1, 1e-3)
     cols["saturated"] = np.zeros(k - 1, np.int64)
+    cols["clearance"] = np.full(k - 1, np.inf)
     return cols
