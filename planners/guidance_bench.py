@@ -36,9 +36,10 @@ GUIDANCE_DT = 0.1  # [s], Sec. 6.1
 # [m/s, m/s^2, m/s^2] the planners' command limits (Task.command_limits with the margins):
 # the kicked load's plan stays inside them, so their row is the constraints' overhead ...
 DEFAULT_LIMITS = tuple(planned_limits(DEFAULT_COMMAND_LIMITS))
-# a pole 2 m ahead of where the kicked load swings (the free plan's load passes within 0.2 m
-# of its axis), to keep 1 m from: the obstacle constraints active
-POLE_AHEAD = Obstacles((Pole((4.0, 0.0), 1.0, 60.0, "pole"),))
+# a pole in the kicked load's way, to keep 1 m from: the free plan's load swings to 3.69 m
+# north, 0.81 m from the pole's face, so the constraints bind (cold, this takes all 8 outer
+# solves; a pole 1 m nearer cannot be cleared at all: the swinging load cannot stop in time)
+POLE_AHEAD = Obstacles((Pole((5.5, 0.0), 1.0, 60.0, "pole"),))
 TIGHT_LIMITS = (0.5, 0.4, 0.2)  # ... these bind (the free plan: 0.79 m/s, 0.74, 0.30 m/s^2)
 
 

@@ -135,6 +135,11 @@ def _run(args: argparse.Namespace) -> int:
         f"episodes, {summary.already_done} were done, ran {summary.ran}, "
         f"{summary.failed} failed"
     )
+    if summary.ended_by_environment:
+        print(
+            f"{summary.ended_by_environment} of the study's episodes were ended by the "
+            "environment (a collision or ground contact: results, in the failure column)"
+        )
     if not args.no_report:
         _report(args.out, html=True)
     n = summary.failed_total

@@ -27,7 +27,14 @@ from slung_env.evaluation.report_figures import (
     learning_curves,
     wind_sweep,
 )
-from slung_env.evaluation.store import REPORT, RunDirectory, atomic_write_text, read_json
+from slung_env.evaluation.store import (
+    REPORT,
+    RunDirectory,
+    atomic_write_text,
+    ended_by_environment,
+    read_json,
+)
+from slung_env.evaluation.store import failed as failed_row
 from slung_env.evaluation.study import CONDITIONS, parse_study
 from slung_env.evaluation.tables import (
     comparison_table,
@@ -53,7 +60,8 @@ def write_report(directory: str | Path, html: bool = True) -> Path:
     fig_dir = out / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
     versions = _last_versions(run)
-    failed = [r for r in rows if r.get("failure")]
+    failed = [r for r in rows if failed_row(r)]
+    ended = [r for r in rows if ended_by_environment(r)]
     unreadable = _unreadable_traces(run, rows)
     for problem in unreadable.values():
         print(f"slung-eval report: skipped {problem}", file=sys.stderr)
@@ -64,6 +72,7 @@ def write_report(directory: str | Path, html: bool = True) -> Path:
             "p",
             f"{len(rows)} of {len(planned)} episodes finished"
             + (f", {len(failed)} failed" if failed else "")
+            + (f", {len(ended)} ended by a collision or ground contact" if ended else "")
             + ". "
             + versions,
         ),

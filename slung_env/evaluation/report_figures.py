@@ -28,6 +28,7 @@ from slung_env.evaluation.tables import (
     select_rows,
 )
 from slung_env.evaluation.trace import read_trace
+from slung_env.maneuvers import MANEUVER_NAMES, make_maneuver
 
 MAX_EPISODE_FIGURES = 24  # paper-layout figures per report; the rest are in the traces
 HISTOGRAM_SAMPLES = 100_000  # per controller: compute times kept for the Fig. 23 histogram
@@ -47,6 +48,13 @@ def _kick_times(row: Mapping) -> list[float]:
     """The episode's kick times [s], from its row."""
     n = int(row.get("kicks") or 0)
     return [row[f"kick{i}_time_s"] for i in range(1, n + 1)]
+
+
+def _obstacles(row: Mapping):
+    """The obstacles of the row's maneuver (none for a maneuver no longer registered)."""
+    if row["maneuver"] not in MANEUVER_NAMES:
+        return ()
+    return make_maneuver(row["maneuver"]).obstacles
 
 
 def _figure_name(*parts: Any) -> str:
@@ -72,7 +80,9 @@ def block_figures(
         }
         name = _figure_name(block, *scene, "all")
         any_row = next(iter(firsts.values()))
-        figures.plot_maneuver_comparison(traces, label, out / name, _kick_times(any_row))
+        figures.plot_maneuver_comparison(
+            traces, label, out / name, _kick_times(any_row), _obstacles(any_row)
+        )
         cond = condition_label(any_row)
         doc.append(
             (

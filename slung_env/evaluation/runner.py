@@ -41,7 +41,8 @@ from slung_env.env import SlungLoadEnv
 from slung_env.episode import fly_episode
 from slung_env.evaluation import store
 from slung_env.evaluation.metrics import episode_metrics
-from slung_env.evaluation.store import ExistingPolicy, RunDirectory
+from slung_env.evaluation.store import ExistingPolicy, RunDirectory, ended_by_environment
+from slung_env.evaluation.store import failed as failed_row
 from slung_env.evaluation.study import DEFAULT_DT, RANDOMIZATIONS, EpisodeSpec, Study
 from slung_env.evaluation.trace import TraceRecorder, write_trace
 
@@ -329,6 +330,9 @@ class RunSummary:
     ran: int
     failed: int  # of those that ran
     kept_failed: int = 0  # failed in an earlier session and kept (`keep_failed`)
+    # of the study's episodes, those the environment ended early (collisions, ground contact):
+    # results, not failures (store.ended_by_environment)
+    ended_by_environment: int = 0
 
     @property
     def failed_total(self) -> int:
@@ -350,7 +354,8 @@ def run_study(
 
     Holds the run directory's lock throughout (a second writer is refused). Failed episodes,
     and those whose trace is missing or unreadable, run again unless `keep_failed` (which
-    keeps the failed ones). `failed` counts the failed episodes of the study after the run
+    keeps the failed ones); an episode the environment ended (a collision, ground contact) is
+    a result and does not. `failed` counts the failed episodes of the study after the run
     (the kept ones included)."""
     if backend not in BACKENDS:
         raise ValueError(f"backend: unknown {backend!r}; allowed: {', '.join(BACKENDS)}")
@@ -370,7 +375,7 @@ def _run_locked(study, run, outcome, backend, workers, ray_address, progress, ke
     done = run.done_keys(keep_failed=keep_failed)
     todo = [e.to_dict() for e in plan if e.key not in done]
     already = len(plan) - len(todo)
-    kept_failed = sum(bool(r.get("failure")) for r in run.rows() if r["key"] in done)
+    kept_failed = sum(failed_row(r) for r in run.rows() if r["key"] in done)
     failed = 0
     described = set(run.controller_info())
     bar = tqdm(
@@ -390,7 +395,9 @@ def _run_locked(study, run, outcome, backend, workers, ray_address, progress, ke
             if description is not None and row["controller"] not in described:
                 run.write_controller_info(row["controller"], description)
                 described.add(row["controller"])
-            failed += bool(row.get("failure"))
+            failed += failed_row(row)
             bar.set_postfix(failed=failed, refresh=False)
             bar.update()
-    return RunSummary(run.path, outcome, len(plan), already, len(todo), failed, kept_failed)
+    keys = {e.key for e in plan}
+    ended = sum(ended_by_environment(r) for r in run.rows() if r["key"] in keys)
+    return RunSummary(run.path, outcome, len(plan), already, len(todo), failed, kept_failed, ended)

@@ -44,7 +44,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from importlib import metadata
 from pathlib import Path
 from typing import Any, BinaryIO, Literal
@@ -68,6 +68,24 @@ PACKAGES = (
     "ray",
 )
 ExistingPolicy = Literal["refuse", "resume", "overwrite"]
+
+
+# how the environment itself ends an episode early (SlungLoadEnv: "Episode End"): outcomes of
+# the controller's flying, deterministic for the seed, so results to report, not to rerun
+ENVIRONMENT_ENDINGS = ("ground contact", "collision: ")
+
+
+def ended_by_environment(row: Mapping[str, Any]) -> bool:
+    """Whether the episode of `row` was ended by the environment's rules (a collision, ground
+    contact), not by an error."""
+    failure = str(row.get("failure") or "")
+    return bool(failure) and not row.get("error") and failure.startswith(ENVIRONMENT_ENDINGS)
+
+
+def failed(row: Mapping[str, Any]) -> bool:
+    """Whether the episode of `row` failed (an error, a setup failure, a simulator failure):
+    it runs again on resume."""
+    return bool(row.get("failure")) and not ended_by_environment(row)
 
 
 class RunDirectoryError(ValueError):
@@ -418,12 +436,13 @@ class RunDirectory:
 
     def done_keys(self, keep_failed: bool = False) -> set[str]:
         """Keys of the episodes that need not run again: a row, not failed (unless
-        `keep_failed`), and, if it has a trace, a trace that reads back."""
+        `keep_failed`; an episode the environment ended, `ended_by_environment`, is a result,
+        not a failure), and, if it has a trace, a trace that reads back."""
         from slung_env.evaluation.trace import trace_problem
 
         done = set()
         for row in self.rows():
-            if row.get("failure") and not keep_failed:
+            if failed(row) and not keep_failed:
                 continue
             if row.get("trace", not str(row.get("failure", "")).startswith("setup:")):
                 problem = trace_problem(self.trace_path(row["key"]))

@@ -110,11 +110,21 @@ def _failures(rows: Sequence[Mapping]) -> str:
     return f"{len(failed)} / {slack}"
 
 
+def _collisions(rows: Sequence[Mapping]) -> str:
+    """ "episodes with a collision / episodes" over `rows`."""
+    return f"{int(sum(_values(rows, 'collisions')))} / {len(rows)}"
+
+
 def comparison_table(rows: Sequence[Mapping], varying: Sequence[str], block: StudyBlock) -> Table:
     """One row per (maneuver, varying conditions, controller): mean ± sd over seeds, in the
-    block's order of maneuvers and condition values."""
+    block's order of maneuvers and condition values; with obstacle maneuvers, the collisions
+    and the smallest clearance too."""
+    obstacles = _values(rows, "min_clearance_m").size > 0
     headers = ["maneuver", *varying, "controller", "episodes"]
-    headers += [h for h, _ in SUMMARY_COLUMNS] + ["failures / slack events"]
+    headers += [h for h, _ in SUMMARY_COLUMNS]
+    if obstacles:
+        headers += ["collisions", "min clearance [m]"]
+    headers += ["failures / slack events"]
     groups: dict[tuple, list[Mapping]] = defaultdict(list)
     for r in rows:
         # rows stored before a condition existed hold its default
@@ -136,6 +146,8 @@ def comparison_table(rows: Sequence[Mapping], varying: Sequence[str], block: Stu
         cells = [str(key[0]), *(f"{v:g}" if isinstance(v, float) else str(v) for v in key[1:])]
         cells.append(str(len(g)))
         cells += [fmt_mean_sd(g, col) for _, col in SUMMARY_COLUMNS]
+        if obstacles:
+            cells += [_collisions(g), fmt_mean_sd(g, "min_clearance_m")]
         cells.append(_failures(g))
         table_rows.append(cells)
     return Table(headers, table_rows)

@@ -19,6 +19,7 @@ from slung_env.evaluation.figures.panels import (
     aligned,
     column,
     draw_kicks,
+    draw_obstacle_footprints,
     has_data,
     min_span,
     min_span_equal,
@@ -170,6 +171,7 @@ def plot_maneuver_comparison(
     maneuver: str,
     path: Path | str,
     kick_times: Sequence[float] = (),
+    obstacles=(),
 ) -> Path:
     """Several controllers on one maneuver (label -> trace), overlaid, 2 x 2 panels.
 
@@ -190,6 +192,8 @@ def plot_maneuver_comparison(
         Where to write the PNG.
     kick_times : sequence of float
         Times of the load velocity kicks [s].
+    obstacles : iterable of obstacles
+        The maneuver's (slung_env.maneuvers.obstacles), drawn in (d).
     """
     title = f"Maneuver: {maneuver}, controllers compared"
     if not traces:
@@ -214,6 +218,7 @@ def plot_maneuver_comparison(
 
     reference_drawn = False
     drawn = {ax_x: False, ax_y: False, ax_err: False, ax_phase: False}
+    draw_obstacle_footprints(ax_phase, obstacles)
     for rank, (label, trace) in enumerate(traces.items()):
         # the first controller on top; all below the reference (zorder 3)
         zorder = 2.9 - rank / (len(traces) + 1)

@@ -88,6 +88,29 @@ def draw_kicks(ax, kick_times: Sequence[float], label: bool) -> None:
         ax.axvline(float(t), **_KICK_STYLE, label="kick" if label and i == 0 else None)
 
 
+def draw_obstacle_footprints(ax, obstacles) -> None:
+    """The obstacles' footprints in a ground-track panel (east right, north up, ft), grey:
+    a pole's disc, a wall's stadium (its segment widened by half its thickness)."""
+    from matplotlib.patches import Circle, Polygon
+
+    first = True
+    for o in obstacles:
+        style = {"color": "0.6", "alpha": 0.6, "zorder": 1}
+        if first:
+            style["label"] = "obstacles (footprint)"
+            first = False
+        if hasattr(o, "radius"):
+            ax.add_patch(Circle(o.center[::-1] / FT, o.radius / FT, **style))
+            continue
+        a, b, half = o.start[::-1] / FT, o.end[::-1] / FT, 0.5 * o.thickness / FT
+        d = b - a
+        n = np.array([-d[1], d[0]]) / max(np.hypot(*d), 1e-12) * half
+        ax.add_patch(Polygon([a + n, b + n, b - n, a - n], closed=True, **style))
+        style.pop("label", None)
+        for end in (a, b):
+            ax.add_patch(Circle(end, half, **style))
+
+
 def no_data_figure(path: Path | str, title: str, figsize: tuple[float, float]) -> Path:
     """A figure of `figsize` [in] that says "no data" under `title`, written to `path`."""
     plt = pyplot()

@@ -10,6 +10,7 @@ from matplotlib.image import imread
 
 from slung_env.evaluation import figures
 from slung_env.evaluation.trace import STATE_COLUMNS, STEP_COLUMNS
+from slung_env.maneuvers import make_maneuver
 from slung_env.units import FT
 from tests.slung_env.evaluation.synthetic_trace import PERIOD
 from tests.slung_env.evaluation.synthetic_trace import synthetic_trace as base_trace
@@ -112,6 +113,13 @@ def test_plot_maneuver_comparison(tmp_path):
     assert_png(path, (13, 8.6))
     assert_png(figures.plot_maneuver_comparison({}, "circle", tmp_path / "none.png"))
     assert_png(figures.plot_maneuver_comparison({"nan": nan_trace()}, "hover", tmp_path / "n.png"))
+    # the obstacle maneuvers' footprints in the ground track (a wall and poles)
+    for name in ("waypoint_ridge", "slalom"):
+        obstacles = make_maneuver(name).obstacles
+        path = figures.plot_maneuver_comparison(
+            traces, name, tmp_path / f"{name}.png", (), obstacles
+        )
+        assert_png(path, (13, 8.6))
 
 
 def test_plot_compute_histograms(tmp_path):

@@ -116,6 +116,26 @@ def test_the_lock_is_released_when_the_holder_dies(tmp_path):
 # ------------------------------------------------------------------------ 2: failed episodes
 
 
+def test_a_collision_is_a_result_not_a_failure(tmp_path, capsys):
+    # the reference follower flies into the slalom's first pole: the environment ends the
+    # episode, which is reported and not run again, and the run succeeds
+    path = tmp_path / "c.toml"
+    path.write_text(
+        'name = "c"\nduration = 14.0\n[[block]]\ncontrollers = ["reference"]\n'
+        'maneuvers = ["slalom"]\nobservation_mode = ["true"]\nnavigation_errors = [false]\n'
+    )
+    args = ["run", "--study", str(path), "--backend", "serial", "--no-report", "--no-progress",
+            "--out", str(tmp_path / "run")]  # fmt: skip
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "ran 1, 0 failed" in out and "1 of the study's episodes were ended by the" in out
+    (row,) = RunDirectory(tmp_path / "run").rows()
+    assert row["failure"].startswith("collision: ") and row["collisions"] == 1
+    assert row["min_clearance_m"] < 0 and not row["completed"]
+    assert main(args) == 0
+    assert "1 were done, ran 0" in capsys.readouterr().out
+
+
 def test_failed_episodes_rerun_on_resume_unless_kept(tmp_path, test_controllers, capsys):
     path = tmp_path / "s.toml"
     path.write_text(
