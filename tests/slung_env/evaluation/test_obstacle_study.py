@@ -1,0 +1,41 @@
+"""The obstacles study that the README quotes: the built-in `obstacles` study, every figure of
+its table (the seeded camera episodes are deterministic: to the printed rounding)."""
+
+import json
+
+import pytest
+
+from slung_env.evaluation.cli import main
+
+# README: collisions of 3 episodes, and the smallest clearance [m] over the seeds (min, max)
+QUOTED = {
+    ("waypoint_ridge", "vi-ddp"): (0, 1.11, 1.33),
+    ("waypoint_ridge", "euler-ddp"): (0, 1.09, 1.30),
+    ("waypoint_ridge", "distilled"): (3, -0.20, -0.01),
+    ("waypoint_ridge", "ppo"): (3, -0.31, -0.08),
+    ("waypoint_ridge", "damping"): (3, -0.25, -0.19),
+    ("waypoint_ridge", "reference"): (3, -0.28, -0.28),
+    ("slalom", "vi-ddp"): (0, 0.83, 0.97),
+    ("slalom", "euler-ddp"): (0, 0.86, 0.98),
+    ("slalom", "distilled"): (3, -0.21, -0.13),
+    ("slalom", "ppo"): (3, -0.22, -0.02),
+    ("slalom", "damping"): (3, -0.29, -0.12),
+    ("slalom", "reference"): (3, -0.12, -0.12),
+}
+
+
+@pytest.mark.slow
+def test_the_obstacles_study_as_the_readme_quotes_it(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["run", "--study", "obstacles", "--out", str(out), "--no-report", "--no-progress"]
+    assert main([*args, "--workers", "2"]) == 0  # collisions are results, not failures
+    assert "24 of the study's episodes were ended by the environment" in capsys.readouterr().out
+    rows = [json.loads(line) for line in open(out / "episodes.jsonl")]
+    assert len(rows) == 36
+    for (maneuver, controller), (collisions, low, high) in QUOTED.items():
+        group = [r for r in rows if r["maneuver"] == maneuver and r["controller"] == controller]
+        clearance = [r["min_clearance_m"] for r in group]
+        assert len(group) == 3 and sum(r["collisions"] for r in group) == collisions
+        assert (round(min(clearance), 2), round(max(clearance), 2)) == (low, high), clearance
+        if controller == "vi-ddp":  # the plans respect the flight controller's limits
+            assert all(r["saturated_steps"] == 0 and not r["failure"] for r in group)
