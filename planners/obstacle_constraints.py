@@ -26,9 +26,18 @@ dg/dq = grad g(p)' dp/dq, and g does not depend on u.
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from slung_env.maneuvers.obstacles import LOAD_RADIUS, VEHICLE_RADIUS, Obstacles, Pole, Wall
+import numpy as np
+from numba import njit
+
+from slung_env.maneuvers.obstacles import (
+    LOAD_RADIUS,
+    VEHICLE_RADIUS,
+    Obstacles,
+    Pole,
+    prism_distance,
+)
 
 LINE_FRACTIONS = (0.25, 0.5, 0.75)  # [-] line points, from the hook
 OBSTACLE_CONSTRAINT_NAMES = (
@@ -51,62 +60,95 @@ class ObstacleConstraints:
             raise ValueError(f"obstacles: expected an Obstacles, got {type(obstacles).__name__}")
         if not (np.isfinite(clearance) and clearance >= 0):
             raise ValueError(f"clearance: must be a finite number >= 0 [m], got {clearance!r}")
-        self.poles = Obstacles(tuple(o for o in obstacles if isinstance(o, Pole)))
-        walls = [o for o in obstacles if isinstance(o, Wall)]
-        # (K, 6): start (2), end (2), half thickness, height [m]
-        self._walls = np.array(
-            [[*w.start, *w.end, 0.5 * w.thickness, w.height] for w in walls]
-        ).reshape(-1, 6)
+        self.obstacles = obstacles
+        table = obstacles.table
+        poles = np.array([isinstance(o, Pole) for o in obstacles], dtype=bool)
+        self._poles = np.ascontiguousarray(table[poles]).reshape(-1, 6)
+        # (K, 6): start (2), end (2), half thickness, height [m] (the table's row)
+        self._walls = np.ascontiguousarray(table[~poles]).reshape(-1, 6)
         self.margin = np.array([VEHICLE_RADIUS, LOAD_RADIUS, 0.0, 0.0, 0.0]) + clearance
-        # p_j = W_j q: (5, 3, 6), with q = [x_v, x_l]
-        weights = np.array([[1.0, 0.0]] + [[0.0, 1.0]] + [[1.0 - f, f] for f in LINE_FRACTIONS])
-        self._W = np.einsum("jv,ab->javb", weights, np.eye(3)).reshape(self.size, 3, 6)
+        # p_j = w_j,v x_v + w_j,l x_l: the vehicle point, the load, the line's points
+        self._weights = np.array([[1.0, 0.0], [0.0, 1.0]] + [[1.0 - f, f] for f in LINE_FRACTIONS])
         self.nx, self.nu = nx, nu
-
-    def _point_constraints(self, points, margin) -> tuple[np.ndarray, np.ndarray]:
-        """g (P,) [m] and its gradient (P, 3) at points (P, 3) with margins (P,) [m]."""
-        g = np.full(len(points), -np.inf)
-        grad = np.zeros((len(points), 3))
-        if len(self.poles):
-            g = margin - self.poles.signed_distance(points)
-            grad = -self.poles.distance_gradient(points)
-        for a0, a1, b0, b1, half, height in self._walls:
-            a, d = np.array([a0, a1]), np.array([b0 - a0, b1 - a1])
-            length2 = float(d @ d)
-            t = np.zeros(len(points))
-            if length2 > 0:
-                t = np.clip((points[:, :2] - a) @ d / length2, 0.0, 1.0)
-            r = points[:, :2] - (a + t[:, None] * d)
-            s = np.hypot(r[:, 0], r[:, 1])
-            u = np.divide(r, s[:, None], out=np.tile([1.0, 0.0], (len(s), 1)), where=s[:, None] > 0)
-            x = (s - half - margin) / FLANK_ROUNDING
-            required = height + margin + FLANK_ROUNDING * (np.log(2.0) - np.logaddexp(0.0, x))
-            wall_g = required + points[:, 2]  # altitude = -z
-            slope = 0.5 * (1.0 + np.tanh(0.5 * x))  # d softplus / ds, the logistic of x
-            wall_grad = np.column_stack([-slope[:, None] * u, np.ones(len(s))])
-            larger = wall_g > g
-            g = np.where(larger, wall_g, g)
-            grad[larger] = wall_grad[larger]
-        return g, grad
-
-    def _points(self, xs) -> np.ndarray:
-        """(N+1, 5, 3) the points of every knot [m]."""
-        return np.einsum("jab,kb->kja", self._W, xs[:, :6])
 
     def evaluate(self, xs, us) -> np.ndarray:
         """g : (N+1, 5) [m], knot 0's entries -1."""
-        points = self._points(xs)
-        margin = np.broadcast_to(self.margin, points.shape[:2])
-        g, _ = self._point_constraints(points.reshape(-1, 3), margin.reshape(-1))
-        g = g.reshape(points.shape[:2])
+        g = np.empty((xs.shape[0], self.size))
+        _values(np.ascontiguousarray(xs[:, :6]), self._weights, self.margin, self._poles,
+                self._walls, FLANK_ROUNDING, g)  # fmt: skip
         g[0] = -1.0
         return g
 
     def jacobians(self, xs, us, As, Bs, knots, which) -> tuple[np.ndarray, np.ndarray]:
         """dg/dx_k : (P, nx), dg/du_k : (P, nu) (zero) of the entries (knots[i], which[i])."""
-        points = np.einsum("pab,pb->pa", self._W[which], xs[knots, :6])
-        _, grad = self._point_constraints(points, self.margin[which])
         gx = np.zeros((len(knots), self.nx))
-        gx[:, :6] = np.einsum("pa,pab->pb", grad, self._W[which])
-        gx[knots == 0] = 0.0
+        _gradients(np.ascontiguousarray(xs[:, :6]), np.asarray(knots, np.int64),
+                   np.asarray(which, np.int64), self._weights, self.margin, self._poles,
+                   self._walls, FLANK_ROUNDING, gx)  # fmt: skip
         return gx, np.zeros((len(knots), self.nu))
+
+
+@njit(cache=True)
+def _point(px, py, pz, margin, poles, walls, eps):
+    """(g [m], dg/dp (3)) at one point with its margin [m] (module docstring)."""
+    g, gx, gy, gz = -np.inf, 0.0, 0.0, 0.0
+    for i in range(poles.shape[0]):
+        d, dx, dy, dz = prism_distance(px, py, pz, poles[i])
+        if margin - d > g:
+            g, gx, gy, gz = margin - d, -dx, -dy, -dz
+    for i in range(walls.shape[0]):
+        a0, a1, b0, b1, half, height = walls[i]
+        d0, d1 = b0 - a0, b1 - a1
+        length2 = d0 * d0 + d1 * d1
+        t = 0.0
+        if length2 > 0.0:
+            t = min(max(((px - a0) * d0 + (py - a1) * d1) / length2, 0.0), 1.0)
+        r0, r1 = px - (a0 + t * d0), py - (a1 + t * d1)
+        s = math.hypot(r0, r1)
+        u0, u1 = (r0 / s, r1 / s) if s > 0.0 else (1.0, 0.0)
+        x = (s - half - margin) / eps
+        softplus = x + math.log1p(math.exp(-x)) if x > 0.0 else math.log1p(math.exp(x))
+        value = height + margin + eps * (math.log(2.0) - softplus) + pz  # altitude = -z
+        if value > g:
+            slope = 1.0 / (1.0 + math.exp(-x))  # d softplus / dx
+            g, gx, gy, gz = value, -slope * u0, -slope * u1, 1.0
+    return g, gx, gy, gz
+
+
+@njit(cache=True)
+def _values(q, weights, margins, poles, walls, eps, g):
+    """g (N+1, 5) of the configurations q (N+1, 6); weights (5, 2) of [x_v, x_l]."""
+    for k in range(q.shape[0]):
+        for j in range(weights.shape[0]):
+            wv, wl = weights[j, 0], weights[j, 1]
+            g[k, j] = _point(
+                wv * q[k, 0] + wl * q[k, 3],
+                wv * q[k, 1] + wl * q[k, 4],
+                wv * q[k, 2] + wl * q[k, 5],
+                margins[j],
+                poles,
+                walls,
+                eps,
+            )[0]
+
+
+@njit(cache=True)
+def _gradients(q, knots, which, weights, margins, poles, walls, eps, gx):
+    """gx (P, nx): dg/dq of the entries (knots[i], which[i]) in its first 6 columns."""
+    for i in range(knots.shape[0]):
+        k, j = knots[i], which[i]
+        if k == 0:
+            continue
+        wv, wl = weights[j, 0], weights[j, 1]
+        _, dx, dy, dz = _point(
+            wv * q[k, 0] + wl * q[k, 3],
+            wv * q[k, 1] + wl * q[k, 4],
+            wv * q[k, 2] + wl * q[k, 5],
+            margins[j],
+            poles,
+            walls,
+            eps,
+        )
+        for a, d in enumerate((dx, dy, dz)):
+            gx[i, a] = wv * d
+            gx[i, 3 + a] = wl * d
