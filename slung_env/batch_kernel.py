@@ -19,8 +19,17 @@ active env by one guidance period in one call, in parallel over envs (numba `pra
 4. the reward (eq. 67's running cost on the truth, trapezoidal over the step), termination
    (ground contact, a non-finite state, a failed estimator) and truncation.
 
+With obstacles, `collide_all` then measures each env's clearance of the load, the line and the
+vehicle from its maneuver's obstacles (`maneuvers.obstacles.body_clearance`, with its kernels
+`prism_distance` and `prism_segment_distance` in its order, over the env's rows of
+`BatchObstacles.table`) and terminates the envs in contact that no other failure ended (the
+single env's precedence). A separate call, made only when some maneuver of the batch has
+obstacles, so that a batch without them runs the compiled `step_all` it ran before obstacles
+existed, unchanged.
+
 Each env's numbers are those of a single `SlungLoadEnv` with the same seed, to round-off
-(tests/slung_env/test_vector_env.py). A non-finite state stops only its own env (`status`).
+(tests/slung_env/test_vector_env.py); the clearance of a given truth is `body_clearance`'s bit
+for bit. A non-finite state stops only its own env (`status`).
 Status codes: `STATUS_*` below.
 """
 
@@ -34,6 +43,12 @@ import numpy as np
 from numba import njit, prange
 from numba.core.errors import NumbaTypeSafetyWarning
 
+from slung_env.maneuvers.obstacles import (
+    LOAD_RADIUS,
+    VEHICLE_RADIUS,
+    prism_distance,
+    prism_segment_distance,
+)
 from slung_env.sensing.load_estimator import _predict_ticks, swing_update, wind_guard
 from slung_env.sensing.navigation import navigation_step
 from slung_env.sensing.pipeline import synthetic_measurement
@@ -55,6 +70,7 @@ STATUS_OK = 0
 STATUS_ESTIMATOR = 4  # the load UKF's covariance stopped being finite positive definite
 STATUS_GROUND = 5  # the vehicle or the load reached the ground (z >= 0)
 STATUS_BUFFER = 6  # a sensing buffer overflowed (a bug: the sizes follow from the config)
+STATUS_COLLISION = 7  # a clearance < 0: the load, the line or the vehicle met an obstacle
 
 
 class BatchConfig(NamedTuple):
@@ -214,6 +230,23 @@ class BatchState(NamedTuple):
     elapsed_steps: np.ndarray  # () int
     max_steps: np.ndarray  # () int, the TimeLimit (0: none)
     episode_length: np.ndarray  # () [s]
+
+
+class BatchObstacles(NamedTuple):
+    """The obstacles of the N envs' maneuvers and their clearance (`body_clearance`).
+
+    Apart from `BatchState`: numba's parallel loop takes named tuples of at most 100 fields
+    (NUMBA_PARFOR_MAX_TUPLE_SIZE), which BatchState nearly fills.
+    """
+
+    # (K, 6) every maneuver's `Obstacles.table`, one after the other (K = 0 without obstacles);
+    # env i's maneuver has the rows start[i] : start[i] + count[i]
+    table: np.ndarray
+    start: np.ndarray  # (N,) int, the first row of env i's maneuver
+    count: np.ndarray  # (N,) int, its obstacles (0: none)
+    clearance: np.ndarray  # (N,) [m] the smallest of load, line, vehicle (+inf without)
+    body: np.ndarray  # (N,) int, which: its index in obstacles.BODIES (-1 without obstacles)
+    obstacle: np.ndarray  # (N,) int, the nearest obstacle's index in the maneuver's (-1: none)
 
 
 @njit(cache=True)
@@ -648,6 +681,53 @@ def _observe_estimate(i, s, c):
 
 
 @njit(cache=True)
+def _clearance(i, s, o):
+    """`body_clearance` of env i's truth into o.clearance[i], o.body[i], o.obstacle[i].
+
+    The same kernels on the same floats in the same order as `body_clearance` (its
+    `_points_kernel` on (load, vehicle), then `_segments_kernel` on hook -> load, each the
+    first row on a tie; then the first body of load, line, vehicle on a tie), so the same
+    result bit for bit.
+    """
+    count = o.count[i]
+    if count == 0:
+        o.clearance[i] = math.inf
+        o.body[i] = -1
+        o.obstacle[i] = -1
+        return
+    table = o.table
+    start = o.start[i]
+    lx, ly, lz = s.load_position[i, 0], s.load_position[i, 1], s.load_position[i, 2]
+    vx, vy, vz = s.vehicle_position[i, 0], s.vehicle_position[i, 1], s.vehicle_position[i, 2]
+    hx, hy, hz = s.hook_position[i, 0], s.hook_position[i, 1], s.hook_position[i, 2]
+    load, load_j = math.inf, -1
+    for j in range(count):
+        d = prism_distance(lx, ly, lz, table[start + j])[0]
+        if d < load:
+            load, load_j = d, j
+    vehicle, vehicle_j = math.inf, -1
+    for j in range(count):
+        d = prism_distance(vx, vy, vz, table[start + j])[0]
+        if d < vehicle:
+            vehicle, vehicle_j = d, j
+    line, line_j = math.inf, -1
+    for j in range(count):
+        d = prism_segment_distance(hx, hy, hz, lx, ly, lz, table[start + j])
+        if d < line:
+            line, line_j = d, j
+    load -= LOAD_RADIUS
+    vehicle -= VEHICLE_RADIUS
+    value, body, obstacle = load, 0, load_j  # BODIES order: load, line, vehicle
+    if line < value:
+        value, body, obstacle = line, 1, line_j
+    if vehicle < value:
+        value, body, obstacle = vehicle, 2, vehicle_j
+    o.clearance[i] = value
+    o.body[i] = body
+    o.obstacle[i] = obstacle
+
+
+@njit(cache=True)
 def _step_env(i, s, c, action, ref_vp, ref_vv, ref_lp, ref_lv, wind_rng, sensing_rng):
     """One guidance period of env i (the module docstring's four parts)."""
     command = np.empty(9)
@@ -712,3 +792,30 @@ def step_all(s, c, actions, active, ref_vp, ref_vv, ref_lp, ref_lv, wind_rngs, s
                 wind_rngs[i],
                 sensing_rngs[i],
             )
+
+
+@njit(cache=True)
+def _collide(i, s, o):
+    """Env i's clearance and, in contact with no other failure, its termination (`collide_all`)."""
+    _clearance(i, s, o)
+    if s.status[i] == STATUS_OK and o.clearance[i] < 0.0:
+        s.status[i] = STATUS_COLLISION
+        reward = s.reward[i]
+        s.reward[i] = -abs(reward) if math.isfinite(reward) else -1e6
+        s.terminated[i] = True
+        s.truncated[i] = s.max_steps[i] > 0 and s.elapsed_steps[i] >= s.max_steps[i]
+
+
+@njit(cache=True, parallel=True)
+def collide_all(s, o, active):
+    """After `step_all`: the clearance of every env i with active[i] (`_clearance`, on the truth
+    the step left: the previous one when the world failed, as the single env measures it), and
+    the termination of those in contact (clearance < 0) that no other failure ended, as
+    `SlungLoadEnv.step` orders them (a simulator failure, then ground contact, then a
+    collision): status STATUS_COLLISION, the failure's reward -|reward| (-1e6 if not finite),
+    terminated, and truncated only by the TimeLimit (as in `_step_env`)."""
+    for i in prange(active.shape[0]):
+        if active[i]:
+            # through a function: numba 0.68's parallel loop loses an assignment to an array
+            # of a named tuple written in the loop's body itself (s.status[i] = ... is dropped)
+            _collide(i, s, o)

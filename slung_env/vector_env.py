@@ -15,15 +15,18 @@ episode) run in Python; steps never do per-env Python.
 
 Modes: "synthetic" and "true" observations. "camera" renders and searches a 1360 x 1024 frame
 per env and step and is refused here: use `vectorization_mode="sync"` or "async" for it.
-`charge_latency` needs a controller's compute time per call and is refused too, and so is a
-maneuver with obstacles ("waypoint_ridge", "slalom"): the compiled step does not check
-collisions yet (use the sync or async vector env); without obstacles `info["clearance"]` is
-inf, as in the single env.
+`charge_latency` needs a controller's compute time per call and is refused too.
+
+Obstacles ("waypoint_ridge", "slalom", alone or in a mix): the compiled step measures each
+env's clearance from its maneuver's obstacles with `body_clearance`'s kernels in its order
+(bit for bit the single env's on the same truth) and terminates on a collision, as the single
+env does; `info["clearance"]`, `info["clearance_body"]` and `info["clearance_obstacle"]` are
+batched (inf, "" and "" without obstacles).
 
 Autoreset: gymnasium's next-step mode (default) or same-step (`autoreset_mode=
 AutoresetMode.SAME_STEP`, with `info["final_obs"]` and `info["final_info"]`).
-A non-finite state, a failed load estimator or ground contact terminates only its own env,
-with the reason in `info["failure"]`.
+A non-finite state, a failed load estimator, ground contact or a collision terminates only its
+own env, with the reason in `info["failure"]`.
 """
 
 from __future__ import annotations
@@ -46,6 +49,7 @@ from slung_env.env import (
     SWING_RATES,
     SlungLoadEnv,
 )
+from slung_env.maneuvers.obstacles import BODIES
 from slung_env.observation import (
     LOAD_POSITION,
     LOAD_VELOCITY,
@@ -134,13 +138,6 @@ class SlungLoadVectorEnv(VectorEnv):
             )
         if first.render_mode is not None:
             raise ValueError("render_mode: the batched env does not render; must be None")
-        with_obstacles = [m.name for m in first.maneuvers if len(m.obstacles)]
-        if with_obstacles:
-            raise ValueError(
-                f"maneuver: {', '.join(map(repr, with_obstacles))} has obstacles, which the "
-                "batched env does not check for collisions yet; use gym.make_vec(..., "
-                "vectorization_mode='sync') or 'async', or a maneuver without obstacles"
-            )
         try:
             self.autoreset_mode = AutoresetMode(autoreset_mode)
         except ValueError:
@@ -176,6 +173,25 @@ class SlungLoadVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.render_mode = None
         self.config = _config(first)
+        # every task's obstacles in one table: task k's rows start at _obstacle_start[k]; their
+        # names in the table's order with "" last (index -1: no obstacle)
+        counts = np.array([len(t.obstacles) for t in first.tasks], dtype=np.int64)
+        self._obstacle_count = counts
+        self._obstacle_start = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+        names = [name for t in first.tasks for name in t.obstacles.names]
+        self._obstacle_names = np.array([*names, ""], dtype=object)
+        self._body_names = np.array([*BODIES, ""], dtype=object)  # index -1: ""
+        n = self.num_envs
+        self._obstacles = bk.BatchObstacles(
+            table=np.ascontiguousarray(
+                np.concatenate([t.obstacles.table for t in first.tasks]), dtype=np.float64
+            ),
+            start=np.zeros(n, dtype=np.int64),
+            count=np.zeros(n, dtype=np.int64),
+            clearance=np.full(n, np.inf),
+            body=np.full(n, -1, dtype=np.int64),
+            obstacle=np.full(n, -1, dtype=np.int64),
+        )
         self._state = _allocate(first, self.num_envs, self.config)
         self._wind_rngs = List([np.random.default_rng(0) for _ in range(self.num_envs)])
         self._sensing_rngs = List([np.random.default_rng(0) for _ in range(self.num_envs)])
@@ -243,6 +259,8 @@ class SlungLoadVectorEnv(VectorEnv):
         refs = self._step_references(t_new)
         numba.set_num_threads(self.num_threads)  # this batch's (the setting is per caller)
         bk.step_all(s, self.config, actions, active, *refs, self._wind_rngs, self._sensing_rngs)
+        if self._obstacle_names.size > 1:  # some maneuver has obstacles: clearance, collisions
+            bk.collide_all(s, self._obstacles, active)
         rewards = np.where(active, s.reward, 0.0)
         terminated = active & s.terminated
         truncated = active & s.truncated
@@ -301,7 +319,10 @@ class SlungLoadVectorEnv(VectorEnv):
         s.elapsed_steps[i] = 0
         s.max_steps[i] = self.max_episode_steps or 0
         s.episode_length[i] = env.task.episode_length
-        self._task_index[i] = next(k for k, t in enumerate(env.tasks) if t is env.task)
+        k = next(k for k, t in enumerate(env.tasks) if t is env.task)
+        self._task_index[i] = k
+        o = self._obstacles
+        o.start[i], o.count[i] = self._obstacle_start[k], self._obstacle_count[k]
 
     def _groups(self):
         """(task, env indices) for every task in use."""
@@ -354,11 +375,21 @@ class SlungLoadVectorEnv(VectorEnv):
                 out[i] = "ground contact"
             elif status == bk.STATUS_ESTIMATOR:
                 out[i] = _ESTIMATOR_FAILURE
+            elif status == bk.STATUS_COLLISION:
+                body, obstacle = self._clearance_names(i)
+                out[i] = f"collision: {body} with obstacle {obstacle!r}"
             elif status == bk.STATUS_BUFFER:
                 raise RuntimeError(f"env {i}: a sensing buffer overflowed (a bug; please report)")
             else:
                 out[i] = f"t = {s.time[i]:.3f} s: {PART_NAMES[status - 1]} became non-finite"
         return out
+
+    def _clearance_names(self, i: int) -> tuple[str, str]:
+        """Env i's clearance body and obstacle names, as `body_clearance` ("" without)."""
+        o = self._obstacles
+        local = int(o.obstacle[i])
+        row = int(o.start[i]) + local if local >= 0 else -1
+        return str(self._body_names[o.body[i]]), str(self._obstacle_names[row])
 
     def _step_info(self, active: np.ndarray, failures: np.ndarray) -> dict[str, Any]:
         """The stepped envs' info as `SyncVectorEnv` batches it (zeros / None elsewhere)."""
@@ -378,16 +409,23 @@ class SlungLoadVectorEnv(VectorEnv):
             cost[term], cost[f"_{term}"] = masked(s.step_cost[:, j]), active.copy()
         failure = np.full(self.num_envs, None, dtype=object)
         failure[active] = failures[active]
-        no_obstacle = np.full(self.num_envs, None, dtype=object)  # "" as the single env's
-        no_obstacle[active] = ""
+        body = np.full(self.num_envs, None, dtype=object)  # None where not stepped
+        obstacle = np.full(self.num_envs, None, dtype=object)
+        o = self._obstacles
+        if self._obstacle_names.size > 1:  # the names of the bodies and obstacles measured
+            rows = np.where(o.obstacle >= 0, o.start + o.obstacle, -1)
+            body[active] = self._body_names[o.body[active]]
+            obstacle[active] = self._obstacle_names[rows[active]]
+        else:  # no maneuver has obstacles: "" as the single env's
+            body[active] = obstacle[active] = ""
         fields = {
             "truth": truth,
             "cost": cost,
             "saturated": masked(s.saturated),
             "failure": failure,
-            "clearance": masked(np.full(self.num_envs, np.inf)),  # no obstacles (refused)
-            "clearance_body": no_obstacle,
-            "clearance_obstacle": no_obstacle.copy(),
+            "clearance": masked(o.clearance),  # inf without obstacles
+            "clearance_body": body,
+            "clearance_obstacle": obstacle,
             "cable_tension": masked(s.cable_tension),
             "slack": masked(np.any(s.cable_tension <= 0.0, axis=1)),
             "frames": masked(s.frames),
@@ -424,14 +462,15 @@ class SlungLoadVectorEnv(VectorEnv):
         for name in _TRUTH_FIELDS:
             value = getattr(s, "truth_time" if name == "time" else name)[i]
             truth[name] = float(value) if name == "time" else np.array(value)
+        body, obstacle = self._clearance_names(i)
         return {
             "truth": truth,
             "cost": {term: float(s.step_cost[i, j]) for j, term in enumerate(_COST_TERMS)},
             "saturated": int(s.saturated[i]),
             "failure": str(failures[i]),
-            "clearance": float("inf"),
-            "clearance_body": "",
-            "clearance_obstacle": "",
+            "clearance": float(self._obstacles.clearance[i]),
+            "clearance_body": body,
+            "clearance_obstacle": obstacle,
             "cable_tension": s.cable_tension[i].copy(),
             "slack": bool(np.any(s.cable_tension[i] <= 0.0)),
             "frames": int(s.frames[i]),

@@ -44,7 +44,6 @@ from slung_env.scene import OBSTACLE_FILL
 from slung_env.sim.cable import CableParams
 from slung_env.sim.load import LoadParams
 from slung_env.units import FT
-from slung_env.vector_env import SlungLoadVectorEnv
 from tests.slung_env.evaluation.synthetic_trace import WEIGHT, synthetic_trace
 from tests.slung_env.test_obstacles import golden_minimum, poles, reference_distance, walls
 
@@ -387,13 +386,6 @@ def test_without_obstacles_the_clearance_is_inf():
     _, _, _, _, info = env.step(np.concatenate([obs["vehicle_position"], np.zeros(6)]))
     assert info["clearance"] == math.inf and isinstance(info["clearance"], float)
     assert info["clearance_body"] == "" and info["clearance_obstacle"] == ""
-
-
-def test_the_batched_env_refuses_obstacles_and_names_the_maneuver():
-    with pytest.raises(ValueError, match=r"maneuver: 'waypoint_ridge' has obstacles.*sync"):
-        SlungLoadVectorEnv(2, maneuver="waypoint_ridge", observation_mode="true")
-    with pytest.raises(ValueError, match=r"maneuver: 'slalom' has obstacles"):
-        SlungLoadVectorEnv(2, maneuver=("hover", "slalom"), observation_mode="synthetic")
 
 
 @pytest.mark.parametrize("name", ["waypoint_ridge", "slalom"])

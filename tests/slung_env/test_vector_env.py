@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from slung_env.env import DomainRandomization, SlungLoadEnv
+from slung_env.maneuvers.obstacles import body_clearance
 from slung_env.sensing.load_estimator import LoadEstimatorParams
 from slung_env.sensing.pipeline import SensingParams
 from slung_env.sim.world import WorldParams
@@ -58,7 +59,20 @@ def _policy(obs, rng, cable=14.15):
     return np.concatenate([position, np.zeros((n, 6))], axis=1) + noise
 
 
-def _run_side_by_side(n, steps, seed, autoreset=AutoresetMode.NEXT_STEP, env_id=None, **kw):
+def _run_side_by_side(
+    n,
+    steps,
+    seed,
+    autoreset=AutoresetMode.NEXT_STEP,
+    env_id=None,
+    policy=None,
+    on_step=None,
+    **kw,
+):
+    """Step a batch and a SyncVectorEnv of single envs with the same actions (`policy(obs,
+    rng)`, `_policy` by default), comparing every result; `on_step(step, batch_result,
+    sync_result, batch)` after each step."""
+    policy = _policy if policy is None else policy
     if env_id is None:
         batch = SlungLoadVectorEnv(n, autoreset_mode=autoreset, **kw)
         sync = SyncVectorEnv(
@@ -74,9 +88,11 @@ def _run_side_by_side(n, steps, seed, autoreset=AutoresetMode.NEXT_STEP, env_id=
     rng = np.random.default_rng(seed)
     dones = 0
     for step in range(steps):
-        actions = _policy(results[1][0], rng)
+        actions = policy(results[1][0], rng)
         results = [batch.step(actions), sync.step(actions)]
         _compare(results[0], results[1], f"step {step}")
+        if on_step is not None:
+            on_step(step, results[0], results[1], batch)
         dones += int(np.sum(results[1][2] | results[1][3]))
     return batch, sync, dones
 
@@ -267,3 +283,120 @@ def test_the_batch_resets_a_diverged_wind_as_the_single_env_does():
         expected = [0, 1, 0] if step >= 10 else [0, 0, 0]
         assert results[0][4]["wind_resets"].tolist() == expected
     assert np.all(np.abs(results[0][0]["wind_estimate"]) < 10.0)
+
+
+# ------------------------------------------------------------------------------- obstacles
+
+# Envs 0 and 1 fly about the straight reference (`_policy` with the reference velocity), which
+# runs through the ridge and the slalom's poles: they collide (seed 0: at step 135 the load
+# with the ridge, at 118 the vehicle with pole 1); env 2 flies it 8 m higher over the ridge or
+# 8 m west of the poles and stays clear.
+OBSTACLE_CASES = {
+    "waypoint_ridge": dict(
+        kw=dict(maneuver="waypoint_ridge", observation_mode="true", duration=16.0),
+        clear_offset=(0.0, 0.0, -8.0), autoreset=AutoresetMode.NEXT_STEP, steps=140,
+    ),
+    "slalom": dict(
+        kw=dict(maneuver="slalom", observation_mode="synthetic", duration=15.0),
+        clear_offset=(0.0, -8.0, 0.0), autoreset=AutoresetMode.SAME_STEP, steps=125,
+    ),
+}  # fmt: skip
+
+
+def _stepped_infos(info):
+    """{env: the info holding its step's keys}: the step's info, or SAME_STEP's final_info
+    for an env that finished (its step's keys then moved there)."""
+    out = {i: info for i in np.flatnonzero(info.get("_clearance", []))}
+    if "final_info" in info:
+        out.update({i: info["final_info"] for i in np.flatnonzero(info["_final_info"])})
+    return out
+
+
+def _clearance_of_its_truth(batch, info, i):
+    """`body_clearance` on the truth the batch reports for env i (its task's obstacles)."""
+    truth = info["truth"]
+    return body_clearance(
+        batch.envs[i].task.obstacles,
+        truth["vehicle_position"][i],
+        truth["hook_position"][i],
+        truth["load_position"][i],
+    )
+
+
+@pytest.mark.parametrize("name", list(OBSTACLE_CASES))
+def test_obstacle_maneuvers_equal_single_envs_with_and_without_collisions(name):
+    """The batch terminates on the collisions of the single envs, with the same failure
+    strings, terminations and clearances (the whole results compared by `_run_side_by_side`);
+    the clearance of the batch's own truth is `body_clearance`'s bit for bit."""
+    case = OBSTACLE_CASES[name]
+    offset = np.concatenate([case["clear_offset"], np.zeros(6)])
+
+    def policy(obs, rng):
+        actions = _policy(obs, rng)
+        actions[:, 3:6] += obs["reference_velocity"][:, 0]  # along the reference
+        actions[2] += offset
+        return actions
+
+    failures: dict[int, list[str]] = {0: [], 1: [], 2: []}
+    clearances = []
+
+    def on_step(step, batch_result, sync_result, batch):
+        terminated, info = batch_result[2], batch_result[4]
+        single = _stepped_infos(sync_result[4])
+        for i, source in _stepped_infos(info).items():
+            # equal to the single env's bit for bit, not only to RTOL: here (no wind) the
+            # truths are the same floats, and the clearance of a truth is computed identically
+            assert source["clearance"][i] == single[i]["clearance"][i], f"step {step}, env {i}"
+            expected = _clearance_of_its_truth(batch, source, i)
+            got = (source["clearance"][i], source["clearance_body"][i],
+                   source["clearance_obstacle"][i])  # fmt: skip
+            assert got[1:] == expected[1:], f"step {step}, env {i}: {got} != {expected}"
+            # bit for bit: the same kernels on the same floats in the same order
+            assert np.float64(got[0]).tobytes() == np.float64(expected[0]).tobytes(), (
+                f"step {step}, env {i}: {got[0]!r} != {expected[0]!r}"
+            )
+            if terminated[i]:
+                failures[i].append(source["failure"][i])
+        clearances.append(sync_result[4]["clearance"].copy())
+
+    _run_side_by_side(
+        3, case["steps"], seed=0, autoreset=case["autoreset"], policy=policy, on_step=on_step,
+        **case["kw"],
+    )  # fmt: skip
+    assert failures[2] == []  # the clear env flew on
+    for i in (0, 1):
+        assert len(failures[i]) == 1 and failures[i][0].startswith("collision: "), failures
+    obstacle = "ridge" if name == "waypoint_ridge" else "pole 1"
+    assert {f.split(" with obstacle ")[1] for f in failures[0] + failures[1]} == {repr(obstacle)}
+    clearances = np.array(clearances)
+    assert np.all(np.isfinite(clearances)) and clearances[:, 2].min() > 0.0
+
+
+def test_a_maneuver_mix_with_and_without_obstacles():
+    """("hover", "slalom"): each env measures its own maneuver's obstacles (the hover none:
+    inf, "", ""); in a mix of two obstacle maneuvers each finds its own rows of the table."""
+
+    seen = set()
+
+    def on_step(step, batch_result, sync_result, batch):
+        stepped = batch_result[4].get("_clearance", [])  # none: every env reset this step
+        info = batch_result[4]
+        maneuvers = batch.get_attr("maneuver")
+        for i in np.flatnonzero(stepped):
+            task, maneuver = batch.tasks[i], maneuvers[i]
+            seen.add(maneuver.name)
+            if len(task.obstacles):
+                assert 0.0 < info["clearance"][i] < np.inf
+                assert info["clearance_obstacle"][i] in task.obstacles.names
+            else:
+                assert info["clearance"][i] == np.inf
+                assert info["clearance_body"][i] == info["clearance_obstacle"][i] == ""
+
+    for maneuvers, n in ((("hover", "slalom"), 4), (("slalom", "waypoint_ridge"), 3)):
+        seen.clear()
+        _, _, dones = _run_side_by_side(
+            n, 25, seed=4, maneuver=maneuvers, observation_mode="synthetic", duration=1.0,
+            on_step=on_step,
+        )  # fmt: skip
+        assert dones >= n  # a new maneuver drawn at every reset
+        assert seen == set(maneuvers)
