@@ -4,7 +4,8 @@ One guidance cycle (N = 120, dt = 0.1 s) from a load kicked to 10 ft/s, cold sta
 trim, side by side in one process (`planners.integrator_bench.measure`): VI-DDP and Euler-DDP
 (up to 5 DDP iterations with the Armijo search, or the paper's stop rule), VI-DDP inside the
 command limits (planners.augmented_lagrangian: the default limits, which this plan does not
-reach, tight ones that bind, and the default limits with a pole in the load's way),
+reach, tight ones that bind, and the default limits with a pole in the load's way, cold and
+in the next cycle, warm started as the guidance does),
 crocoddyl's FDDP on
 the equivalent problem (the optional `bench` extra), and acados (the optional `acados` extra):
 one SQP real-time iteration and a converged SQP, with RK4 and with the VI as discrete
@@ -80,6 +81,8 @@ def _guidance_cases(exact_iterations: bool):
             ):  # fmt: skip
                 plan = partial(_limited_plan, model, cost, constraints, settings, x0, us0)
                 cases.append((label, f"VI-DDP, {what}", 1, plan))
+            plan = _next_cycle(model, cost, constraints, settings, x0, us0)
+            cases.append((label, "VI-DDP, limits, a pole ahead, the next cycle", 1, plan))
     if exact_iterations:
         cases += _acados_cases(system, q, v, q_ref, v_ref)
     try:
@@ -140,6 +143,24 @@ def _limited_plan(model, cost, constraints, settings, x0, us0):
     return result.cost, result.ddp.us
 
 
+def _next_cycle(model, cost, constraints, settings, x0, us0):
+    """The receding horizon's next cycle (0.1 s later, the reference constant) after a cold
+    solve: warm started from its controls and multipliers shifted by one knot, as the
+    guidance does."""
+    cold = solve_constrained(model, cost, constraints, x0, us0, settings, ALSettings())
+    x1 = cold.ddp.xs[1]
+    us1 = np.vstack([cold.ddp.us[1:], cold.ddp.us[-1:]])
+    multipliers = np.vstack([cold.multipliers[1:], cold.multipliers[-1:]])
+
+    def plan():
+        result = solve_constrained(
+            model, cost, constraints, x1, us1, settings, ALSettings(), multipliers=multipliers
+        )
+        return result.cost, None
+
+    return plan
+
+
 def _fddp_plan(croc, problem, us0):
     result = croc.solve_fddp(problem, max_iterations=5, us_init=us0)
     return result.cost, result.us
@@ -165,14 +186,17 @@ def guidance_benchmark(
     repeats: int = REPEATS, progress: bool = True
 ) -> tuple[list[BenchRow], dict[tuple[str, str], float]]:
     """One guidance cycle per model (module docstring): the timings, and each case's plan
-    costs by (case, model): eq. 67 on its own model and its controls' on the VI model (every
-    call is a cold start, so every call's are the same)."""
+    costs by (case, model): eq. 67 on its own model and its controls' on the VI model (NaN for
+    a next-cycle row; every call starts from the same state, so every call's are the same)."""
     cases = _guidance_cases(True) + _guidance_cases(False)
     rows = measure(cases, repeats, min_time=0.0, progress=progress)
     costs = {}
     for case, model, _, fn in cases:
         own, us = fn()
-        costs[case, model] = (float(own), _cost_on_the_vi(us))
+        # a next-cycle row starts elsewhere: its controls flown from the benchmark's start
+        # would mean nothing
+        on_vi = float("nan") if us is None else _cost_on_the_vi(us)
+        costs[case, model] = (float(own), on_vi)
     return rows, costs
 
 
