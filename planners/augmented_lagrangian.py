@@ -10,13 +10,13 @@ lambda >= 0 and a penalty rho > 0, the DDP minimizes the cost plus, per entry,
 Gauss-Newton Hessian rho grad g grad g' where nu > 0. After each DDP solve the multipliers take
 lambda <- max(0, lambda + rho g) and, while the largest violation is above `tolerance`, the
 next solve starts from them; the penalty grows by `penalty_factor` when a solve has not cut
-the violation to `progress` of the previous one; up to `max_outer` solves. Once no multiplier
-is left the penalty returns to its initial value.
+the violation to `progress` of the previous one; up to `max_outer` solves.
 
 Inactive constraints (g < 0, lambda = 0) add exact zeros: a plan that never reaches its
 limits is bit-identical to the unconstrained one. A receding-horizon planner carries the
-multipliers and the penalty from one cycle to the next (shifted like the controls), so the
-outer loop rarely needs more than one solve per cycle.
+multipliers from one cycle to the next (shifted like the controls), so the outer loop rarely
+needs more than one or two solves per cycle; the penalty starts afresh (a large one carried
+on conditions Q_uu badly).
 
 A constraint set (planners.command_constraints) has `size` m, `evaluate(xs, us)` -> g
 (N+1, m) (an entry a knot does not have is -1), and `jacobians(xs, us, As, Bs, knots, which)`
@@ -130,8 +130,8 @@ class ConstraintStack:
 @dataclass(frozen=True)
 class ALResult:
     """One constrained solve: the last DDP result (its costs include the penalty terms), the
-    plan's own cost, the multipliers (N+1, m) and penalty to start the next solve from, the
-    largest violation [-] and which constraint and knot it is at."""
+    plan's own cost, the multipliers (N+1, m) to start the next solve from, the last penalty,
+    the largest violation [-] and which constraint and knot it is at."""
 
     ddp: DDPResult
     cost: float
@@ -181,8 +181,6 @@ def solve_constrained(
         if violation > settings.progress * previous:  # the multipliers alone are too slow
             rho = min(rho * settings.penalty_factor, settings.penalty_max)
         previous = violation
-    if not np.any(lam):  # nothing near a limit: the next solve starts afresh
-        rho = settings.penalty_initial
     worst = np.unravel_index(int(np.argmax(g)), g.shape)
     return ALResult(
         ddp=result,

@@ -453,6 +453,13 @@ class DDPGuidance(RecedingHorizonGuidance):
         self.model = self._model()
         self.last_result = None
         self._limits = planned_limits(task.command_limits)
+        # the obstacles' constraints depend on the task alone (the limits' on the model, which
+        # the wind estimate changes every cycle)
+        self._obstacles = (
+            ObstacleConstraints(task.obstacles, task.clearance, self.model.nx, self.model.nu)
+            if len(task.obstacles)
+            else None
+        )
 
     def _model(self) -> Discretization:
         """The discretization of the current self.system (its air velocity changes)."""
@@ -465,10 +472,8 @@ class DDPGuidance(RecedingHorizonGuidance):
         sets = []
         if self.command_limits:
             sets.append(CommandLimitConstraints(model, *self._limits, trim))
-        if len(self.task.obstacles):
-            sets.append(
-                ObstacleConstraints(self.task.obstacles, self.task.clearance, model.nx, model.nu)
-            )
+        if self._obstacles is not None:
+            sets.append(self._obstacles)
         return ConstraintStack(*sets) if sets else None
 
     def _solve(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[Plan, SolveReport]:

@@ -116,20 +116,26 @@ def _point(px, py, pz, margin, poles, walls, eps):
 
 
 @njit(cache=True)
+def _at(q, k, j, weights, margins, poles, walls, eps):
+    """`_point` at point j of knot k: p_j = w_j,v x_v + w_j,l x_l of q (N+1, 6)."""
+    wv, wl = weights[j, 0], weights[j, 1]
+    return _point(
+        wv * q[k, 0] + wl * q[k, 3],
+        wv * q[k, 1] + wl * q[k, 4],
+        wv * q[k, 2] + wl * q[k, 5],
+        margins[j],
+        poles,
+        walls,
+        eps,
+    )
+
+
+@njit(cache=True)
 def _values(q, weights, margins, poles, walls, eps, g):
     """g (N+1, 5) of the configurations q (N+1, 6); weights (5, 2) of [x_v, x_l]."""
     for k in range(q.shape[0]):
         for j in range(weights.shape[0]):
-            wv, wl = weights[j, 0], weights[j, 1]
-            g[k, j] = _point(
-                wv * q[k, 0] + wl * q[k, 3],
-                wv * q[k, 1] + wl * q[k, 4],
-                wv * q[k, 2] + wl * q[k, 5],
-                margins[j],
-                poles,
-                walls,
-                eps,
-            )[0]
+            g[k, j] = _at(q, k, j, weights, margins, poles, walls, eps)[0]
 
 
 @njit(cache=True)
@@ -139,16 +145,8 @@ def _gradients(q, knots, which, weights, margins, poles, walls, eps, gx):
         k, j = knots[i], which[i]
         if k == 0:
             continue
+        _, dx, dy, dz = _at(q, k, j, weights, margins, poles, walls, eps)
         wv, wl = weights[j, 0], weights[j, 1]
-        _, dx, dy, dz = _point(
-            wv * q[k, 0] + wl * q[k, 3],
-            wv * q[k, 1] + wl * q[k, 4],
-            wv * q[k, 2] + wl * q[k, 5],
-            margins[j],
-            poles,
-            walls,
-            eps,
-        )
         for a, d in enumerate((dx, dy, dz)):
             gx[i, a] = wv * d
             gx[i, 3 + a] = wl * d

@@ -77,6 +77,15 @@ LOAD_RADIUS = math.hypot(0.5 * LoadParams().diameter, 0.5 * LoadParams().height)
 
 
 @njit(cache=True)
+def _radial(hx, hy, fx, fy):
+    """(|h|, h / |h|) of a horizontal offset h [m], the direction (fx, fy) when h = 0."""
+    dh = math.hypot(hx, hy)
+    if dh > 0.0:
+        return dh, hx / dh, hy / dh
+    return dh, fx, fy
+
+
+@njit(cache=True)
 def prism_distance(px, py, pz, row):
     """Signed distance [m] of the point (px, py, pz) NED to the solid of `row` (ROW_FIELDS)
     and its gradient: returns (d, gx, gy, gz), |g| = 1."""
@@ -92,13 +101,7 @@ def prism_distance(px, py, pz, row):
         s = ((px - ax) * ux + (py - ay) * uy) / length2
         if s <= 0.0 or s >= 1.0:  # nearest to an end
             ex, ey = (ax, ay) if s <= 0.0 else (bx, by)
-            hx = px - ex
-            hy = py - ey
-            dh = math.hypot(hx, hy)
-            if dh > 0.0:
-                nx, ny = hx / dh, hy / dh
-            else:
-                nx, ny = perp_x, perp_y
+            dh, nx, ny = _radial(px - ex, py - ey, perp_x, perp_y)
         else:
             # beside the segment the offset is perpendicular by construction, so that the
             # direction stays a subgradient even at round-off distance from the segment
@@ -109,13 +112,7 @@ def prism_distance(px, py, pz, row):
             else:
                 nx, ny = -perp_x, -perp_y
     else:
-        hx = px - ax
-        hy = py - ay
-        dh = math.hypot(hx, hy)
-        if dh > 0.0:
-            nx, ny = hx / dh, hy / dh
-        else:
-            nx, ny = 1.0, 0.0  # on a pole's axis: north
+        dh, nx, ny = _radial(px - ax, py - ay, 1.0, 0.0)  # on a pole's axis: north
     rho = dh - radius  # signed horizontal distance to the footprint
     altitude = -pz
     # signed vertical distance dv to [0, height] of altitude, and its derivative sv along z

@@ -26,6 +26,30 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
         return float(np.mean(values))
 
     camera = {"observation_mode": "camera", "planner_dt": "default"}
+    # the README's table, as printed (the seeded episodes are deterministic): hover RMS error
+    # and the swing 25-35 s after the second kick, way-point and circle RMS error [ft], eq. 67
+    # cost on the three maneuvers
+    readme = {
+        "vi-ddp": (2.06, 0.44, 0.43, 0.39, 2864, 673, 520),
+        "euler-ddp": (2.10, 0.51, 0.44, 0.44, 3017, 668, 528),
+        "distilled": (2.08, 0.59, 0.56, 0.47, 2987, 679, 541),
+        "ppo": (2.34, 1.04, 2.82, 2.42, 3175, 2422, 3218),
+        "damping": (2.31, 0.71, 3.37, 2.47, 2984, 3084, 3340),
+        "reference": (6.81, 12.6, 11.5, 7.55, 21595, 33359, 27493),
+    }
+
+    def printed(x):
+        return round(x) if x >= 100 else round(x, 1) if x >= 10 else round(x, 2)
+
+    for c, quoted in readme.items():
+        of = {"controller": c, **camera}
+        measured = (
+            metric("rmse_xy_ft", maneuver="hover", **of),
+            metric("kick2_late_ft", maneuver="hover", **of),
+            *(metric("rmse_xy_ft", maneuver=m, **of) for m in ("waypoint", "circle")),
+            *(metric("cost", maneuver=m, **of) for m in ("hover", "waypoint", "circle")),
+        )
+        assert tuple(printed(x) for x in measured) == quoted, (c, measured)
     # Sec. 7.1: the unoptimized follower keeps about a 12 ft swing 30 s after the 10 ft/s kick
     assert 10.0 < metric("kick2_late_ft", controller="reference", maneuver="hover") < 15.0
     # Sec. 7.2, Fig. 12: VI-DDP's steady-state error under 2.5 ft with navigation errors
