@@ -2,7 +2,8 @@
 
 The same problem as the DDP guidance: the two-point-mass slung model, N knots of dt, and the
 eq. 67 cost, written as a nonlinear least-squares cost whose stage terms acados scales by the
-time step, so that its cost IS eq. 67 (`TrackingCost.total` of the same trajectory):
+time step, so that its cost IS eq. 67 (the cost of `planners.cost.tracking_problem` of the
+same trajectory):
 
     y_k = [q_k (6), qdot_k (6), u_k (3)],  W = 2 diag(w_q, w_v, w_u),
     y_N = q_N,                             W_N = 2 diag(w_f),

@@ -18,10 +18,10 @@ multipliers from one cycle to the next (shifted like the controls), so the outer
 needs more than one or two solves per cycle; the penalty starts afresh (a large one carried
 on conditions Q_uu badly).
 
-A constraint set (planners.command_constraints) has `size` m, `evaluate(xs, us)` -> g
-(N+1, m) (an entry a knot does not have is -1), and `jacobians(xs, us, As, Bs, knots, which)`
--> (dg/dx_k (P, nx), dg/du_k (P, nu)) for the entries (knots[i], which[i]) only: the active
-ones, usually a few of the (N+1) m.
+The constraints are a planners.problem.ShootingProblem's, its models' sets (their protocol is
+there): `problem.constraints(xs, us)` -> g (N+1, m), -1 where a knot's model has none, and
+`problem.constraint_jacobians` for the active entries only, usually a few of the (N+1) m.
+The DDP solves a `PenalizedProblem`: the problem with phi added to its cost.
 """
 
 from __future__ import annotations
@@ -30,7 +30,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planners.ddp import DDP, CostDerivatives, DDPResult, DDPSettings
+from planners.ddp import DDP, DDPResult, DDPSettings
+from planners.problem import CostDerivatives, ShootingProblem
 
 
 @dataclass(frozen=True)
@@ -64,33 +65,36 @@ class ALSettings:
             )
 
 
-class AugmentedLagrangianCost:
-    """cost + sum phi(g) (module docstring) for given multipliers (N+1, m) and penalty."""
+class PenalizedProblem:
+    """A ShootingProblem whose cost carries sum phi(g) (module docstring) for given multipliers
+    (N+1, m) and penalty; the rest is the problem's."""
 
-    needs_linearization = True  # DDP passes (As, Bs) to `derivatives`
-
-    def __init__(self, cost, constraints, multipliers: np.ndarray, penalty: float) -> None:
-        self.cost = cost
-        self.constraints = constraints
+    def __init__(self, problem: ShootingProblem, multipliers: np.ndarray, penalty: float) -> None:
+        self.problem = problem
         self.multipliers = multipliers
         self.penalty = float(penalty)
+        self.nx, self.nu, self.horizon = problem.nx, problem.nu, problem.horizon
+        self.x0, self.can_rollout_feedback = problem.x0, problem.can_rollout_feedback
+        self.rollout = problem.rollout
+        self.rollout_feedback = problem.rollout_feedback
+        self.linearize = problem.linearize
 
     def _phi(self, g: np.ndarray) -> float:
         lam, rho = self.multipliers, self.penalty
         nu = np.maximum(0.0, lam + rho * g)
         return float(np.sum(nu * nu - lam * lam) / (2.0 * rho))
 
-    def total(self, xs, us) -> float:
-        return float(self.cost.total(xs, us)) + self._phi(self.constraints.evaluate(xs, us))
+    def cost(self, xs, us) -> float:
+        return float(self.problem.cost(xs, us)) + self._phi(self.problem.constraints(xs, us))
 
-    def derivatives(self, xs, us, As, Bs) -> CostDerivatives:
-        d = self.cost.derivatives(xs, us)
+    def cost_derivatives(self, xs, us, As, Bs) -> CostDerivatives:
+        d = self.problem.cost_derivatives(xs, us)
         rho = self.penalty
-        nu = np.maximum(0.0, self.multipliers + rho * self.constraints.evaluate(xs, us))
+        nu = np.maximum(0.0, self.multipliers + rho * self.problem.constraints(xs, us))
         knots, which = np.nonzero(nu)
         if knots.size == 0:  # nothing active: the cost's own expansion, unchanged
             return d
-        gx, gu = self.constraints.jacobians(xs, us, As, Bs, knots, which)
+        gx, gu = self.problem.constraint_jacobians(xs, us, As, Bs, knots, which)
         weight = nu[knots, which]
         lx, lxx = d.lx.copy(), d.lxx.copy()
         np.add.at(lx, knots, weight[:, None] * gx)
@@ -105,12 +109,12 @@ class AugmentedLagrangianCost:
 
 
 class ConstraintStack:
-    """Several constraint sets side by side: columns in order, names joined."""
+    """Several constraint sets side by side, one model's: columns in order, names joined."""
 
     def __init__(self, *sets) -> None:
         self.sets = sets
         self.names = tuple(n for s in sets for n in s.names)
-        self.units = tuple(getattr(s, "unit", "") for s in sets for _ in s.names)
+        self.units = tuple(u for s in sets for u in s.units)
         self.size = len(self.names)
         self._starts = np.cumsum([0] + [s.size for s in sets])
 
@@ -125,6 +129,18 @@ class ConstraintStack:
             if mine.any():
                 gx[mine], gu[mine] = s.jacobians(xs, us, As, Bs, knots[mine], which[mine] - start)
         return gx, gu
+
+
+def stack_knot_sets(*triples):
+    """(knot 0's, knots 1 .. N-1's, knot N's) constraints from several such triples (None: a
+    set a knot has not), each position stacked: a ConstraintStack, one set, or None."""
+    out = []
+    for sets in zip(*triples, strict=True):
+        present = [s for s in sets if s is not None]
+        out.append(
+            None if not present else present[0] if len(present) == 1 else ConstraintStack(*present)
+        )
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -144,10 +160,7 @@ class ALResult:
 
 
 def solve_constrained(
-    model,
-    cost,
-    constraints,
-    x0,
+    problem: ShootingProblem,
     us_init,
     ddp_settings: DDPSettings,
     settings: ALSettings,
@@ -155,12 +168,13 @@ def solve_constrained(
     penalty: float | None = None,
     control_bounds=None,
 ) -> ALResult:
-    """Minimize cost subject to constraints (module docstring) from us_init : (N, nu).
+    """Minimize the problem's cost subject to its constraints (module docstring) from
+    us_init : (N, nu).
 
     multipliers : (N+1, m) >= 0 and penalty > 0 to start from (a previous cycle's), zeros and
     `settings.penalty_initial` if None.
     """
-    n, m = np.shape(us_init)[0], constraints.size
+    n, m = problem.horizon, problem.constraint_size
     lam = np.zeros((n + 1, m)) if multipliers is None else np.array(multipliers, dtype=float)
     if lam.shape != (n + 1, m) or not np.all(np.isfinite(lam)) or np.any(lam < 0):
         raise ValueError(f"multipliers: expected finite entries >= 0, shape {(n + 1, m)}")
@@ -170,10 +184,10 @@ def solve_constrained(
     us, xs, outer, previous = us_init, None, 0, np.inf
     while True:
         outer += 1
-        al = AugmentedLagrangianCost(cost, constraints, lam, rho)
-        result = DDP(model, al, ddp_settings, control_bounds).solve(x0, us, xs)
+        penalized = PenalizedProblem(problem, lam, rho)
+        result = DDP(penalized, ddp_settings, control_bounds).solve(us, xs)
         xs, us = result.xs, result.us
-        g = constraints.evaluate(xs, us)
+        g = problem.constraints(xs, us)
         lam = np.maximum(0.0, lam + rho * g)
         violation = max(0.0, float(g.max()))
         if violation <= settings.tolerance or not result.success or outer == settings.max_outer:
@@ -184,7 +198,7 @@ def solve_constrained(
     worst = np.unravel_index(int(np.argmax(g)), g.shape)
     return ALResult(
         ddp=result,
-        cost=float(cost.total(xs, us)),
+        cost=float(problem.cost(xs, us)),
         multipliers=lam,
         penalty=rho,
         violation=violation,

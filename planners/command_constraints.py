@@ -10,10 +10,13 @@ the command limits (slung_env.sim.command_limits) when, at every knot, in units 
     g_vertical,k = a_k,D^2 / a_v^2 - 1                     k = 0 .. N-1
     a_k = (v_{k+1} - v_k) / dt,  v_k = the model's velocity map of x_k (its vehicle part)
 
-Entries a knot does not have (the speed at knot 0, the accelerations at knot N) are -1, never
-active. The acceleration couples knots k and k+1; through the dynamics x_{k+1} = f(x_k, u_k)
-its Jacobians are da_k/dx_k = (J_{k+1} A_k - J_k) / dt and da_k/du_k = J_{k+1} B_k / dt, with
-J the velocity map's Jacobian and A_k, B_k the model's linearization at the knot.
+A set evaluates a window of knots (planners.problem's `Constraints`); `entries` picks the
+ones a model has, so a problem gives knot 0 the accelerations, knots 1 .. N-1 all three and
+knot N the speed (`command_limit_sets`). A window's last knot has no next one: its
+accelerations are -1, never active. The acceleration couples knots k and k+1; through the
+dynamics x_{k+1} = f(x_k, u_k) its Jacobians are da_k/dx_k = (J_{k+1} A_k - J_k) / dt and
+da_k/du_k = J_{k+1} B_k / dt, with J the velocity map's Jacobian and A_k, B_k the model's
+linearization at the knot.
 """
 
 from __future__ import annotations
@@ -37,15 +40,25 @@ class CommandLimitConstraints:
         The limits [m/s, m/s^2, m/s^2].
     velocity_input : (nu,)
         The input the velocity map is evaluated with, as the cost's (the trim force) [N].
+    entries : the names of the constraints this set has, a subset of CONSTRAINT_NAMES
     """
 
-    names = CONSTRAINT_NAMES
-    size = len(CONSTRAINT_NAMES)
-    unit = "of the squared limit"
-
     def __init__(
-        self, model, speed, horizontal_acceleration, vertical_acceleration, velocity_input
+        self,
+        model,
+        speed,
+        horizontal_acceleration,
+        vertical_acceleration,
+        velocity_input,
+        entries: tuple[str, ...] = CONSTRAINT_NAMES,
     ) -> None:
+        unknown = [e for e in entries if e not in CONSTRAINT_NAMES]
+        if unknown or not entries:
+            raise ValueError(f"entries: must be some of {CONSTRAINT_NAMES}, got {entries!r}")
+        self.names = tuple(e for e in CONSTRAINT_NAMES if e in entries)  # the canonical order
+        self._columns = np.array([CONSTRAINT_NAMES.index(e) for e in self.names])
+        self.units = ("of the squared limit",) * len(self.names)
+        self.size = len(self.names)
         self.model = model
         self.limits = np.array(
             [
@@ -57,25 +70,27 @@ class CommandLimitConstraints:
         self.velocity_input = np.asarray(velocity_input, dtype=np.float64)
 
     def evaluate(self, xs, us) -> np.ndarray:
-        """g : (N+1, m) of xs : (N+1, nx), us : (N, nu)."""
+        """g : (K+1, m) of the window xs : (K+1, nx), us : (K, nu)."""
         vs, _ = self.model.velocity_trajectory(xs, self.velocity_input, jacobian=False)
-        g = np.empty((vs.shape[0], self.size))
+        g = np.empty((vs.shape[0], len(CONSTRAINT_NAMES)))
         _limit_values(vs, self.model.dt, self.limits, g)
-        return g
+        return g if self.size == len(CONSTRAINT_NAMES) else g[:, self._columns]
 
     def jacobians(self, xs, us, As, Bs, knots, which) -> tuple[np.ndarray, np.ndarray]:
-        """dg/dx_k : (P, nx) and dg/du_k : (P, nu) of the entries (knots[i], which[i]), with the
-        linearization As : (N, nx, nx), Bs : (N, nx, nu) (module docstring)."""
+        """dg/dx_k : (P, nx) and dg/du_k : (P, nu) of the window's entries (knots[i],
+        which[i]), with its linearization As : (K, nx, nx), Bs : (K, nx, nu) (module
+        docstring)."""
+        which = self._columns[which]
         vs, J = self.model.velocity_trajectory(xs, self.velocity_input, jacobian=True)
         v, Jv, dt = vs[:, :3], J[:, :3, :], self.model.dt
         s2, h2, z2 = self.limits**2
         gx = np.zeros((len(knots), Jv.shape[2]))
         gu = np.zeros((len(knots), Bs.shape[2]))
         n = Bs.shape[0]
-        speed = (which == 0) & (knots > 0)  # knot 0's speed and knot N's accelerations: 0
+        speed = which == 0
         k = knots[speed]
         gx[speed] = 2.0 * np.einsum("pi,pia->pa", v[k], Jv[k]) / s2
-        acc = (which != 0) & (knots < n)
+        acc = (which != 0) & (knots < n)  # the window's last knot has no acceleration
         k = knots[acc]
         a = (v[k + 1] - v[k]) / dt  # (P, 3)
         ax = (np.einsum("pib,pba->pia", Jv[k + 1], As[k]) - Jv[k]) / dt  # (P, 3, nx)
@@ -93,18 +108,29 @@ class CommandLimitConstraints:
 
 @njit(cache=True)
 def _limit_values(vs, dt, limits, g):
-    """g (N+1, 3) of the module docstring from the velocities vs (N+1, nq) [m/s]."""
+    """g (K+1, 3) of the module docstring from the velocities vs (K+1, nq) [m/s]."""
     n = vs.shape[0] - 1
     s2, h2, z2 = limits[0] ** 2, limits[1] ** 2, limits[2] ** 2
-    g[0, 0] = -1.0
     g[n, 1] = -1.0
     g[n, 2] = -1.0
     for k in range(n + 1):
-        if k > 0:
-            g[k, 0] = (vs[k, 0] ** 2 + vs[k, 1] ** 2 + vs[k, 2] ** 2) / s2 - 1.0
+        g[k, 0] = (vs[k, 0] ** 2 + vs[k, 1] ** 2 + vs[k, 2] ** 2) / s2 - 1.0
         if k < n:
             ax = (vs[k + 1, 0] - vs[k, 0]) / dt
             ay = (vs[k + 1, 1] - vs[k, 1]) / dt
             az = (vs[k + 1, 2] - vs[k, 2]) / dt
             g[k, 1] = (ax * ax + ay * ay) / h2 - 1.0
             g[k, 2] = az * az / z2 - 1.0
+
+
+def command_limit_sets(
+    model, speed, horizontal_acceleration, vertical_acceleration, velocity_input
+):
+    """(knot 0's, knots 1 .. N-1's, knot N's) sets: the accelerations, all three, the speed
+    (arguments as CommandLimitConstraints)."""
+    limits = (model, speed, horizontal_acceleration, vertical_acceleration, velocity_input)
+    return (
+        CommandLimitConstraints(*limits, entries=CONSTRAINT_NAMES[1:]),
+        CommandLimitConstraints(*limits),
+        CommandLimitConstraints(*limits, entries=CONSTRAINT_NAMES[:1]),
+    )

@@ -1,11 +1,10 @@
 """Differential dynamic programming with an Armijo line search (paper Sec. 3, Algorithm 2).
 
-Generic over any discrete model with `nx`, `nu`, `rollout(x0, us)`,
-`linearize_trajectory(xs, us)` and, for the closed-loop line search,
-`rollout_feedback(x0, xs, us, k, K)` (planners.discretization.Discretization), and any cost
-with `total(xs, us)` and `derivatives(xs, us)` (planners.cost; `TrajectoryCost`). State and
-input constraints are the augmented Lagrangian's, around this solver
-(planners.augmented_lagrangian). One iteration:
+The solver sees only a problem (`Problem` below; planners.problem.ShootingProblem, with its
+running and terminal models, is the one the planners build): its initial state, horizon,
+rollout, linearization and cost expansion. State and input constraints are the augmented
+Lagrangian's, around this solver (planners.augmented_lagrangian, a problem whose cost carries
+the penalty). One iteration:
 
 1. linearize the model along the nominal (xs, us): A_k, B_k (eq. 46), all knots at once;
 2. expand the cost to second order;
@@ -33,13 +32,14 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Literal, Protocol
+from typing import Literal, Protocol, runtime_checkable
 
 import numpy as np
 from numba import njit
 
-from planners._validation import as_array, as_vector
+from planners._validation import as_array
 from planners.errors import IntegrationError
+from planners.problem import CostDerivatives, check_protocol
 
 LineSearch = Literal["open_loop", "closed_loop"]
 StopReason = Literal[
@@ -91,46 +91,23 @@ class DDPSettings:
             )
 
 
-@dataclass(frozen=True)
-class CostDerivatives:
-    """Second-order expansion of a trajectory cost.
-
-    lx : (N+1, nx) (row N: terminal);  lu : (N, nu);  lxx : (N+1, nx, nx);
-    luu : (N, nu, nu);  lux : (N, nu, nx).
-    """
-
-    lx: np.ndarray
-    lu: np.ndarray
-    lxx: np.ndarray
-    luu: np.ndarray
-    lux: np.ndarray
-
-
-class TrajectoryCost(Protocol):
-    """What the solver needs of a cost. A cost whose expansion needs the model's linearization
-    (terms coupling knots k and k+1 through the dynamics, planners.augmented_lagrangian) sets
-    `needs_linearization = True` and is called `derivatives(xs, us, As, Bs)`."""
-
-    def total(self, xs: np.ndarray, us: np.ndarray) -> float: ...
-
-    def derivatives(self, xs: np.ndarray, us: np.ndarray) -> CostDerivatives: ...
-
-
-class DiscreteModel(Protocol):
-    """What the solver needs of a model (a planners.discretization.Discretization)."""
+@runtime_checkable
+class Problem(Protocol):
+    """What the solver needs of a problem (checked when a DDP is made). The closed-loop line
+    search also calls `rollout_feedback(xs_ref, us_ref, k, K) -> (xs, us)`."""
 
     nx: int
     nu: int
+    horizon: int
+    x0: np.ndarray
 
-    def rollout(self, x0: np.ndarray, us: np.ndarray) -> np.ndarray: ...
+    def rollout(self, us: np.ndarray) -> np.ndarray: ...
 
-    def linearize_trajectory(
-        self, xs: np.ndarray, us: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]: ...
+    def linearize(self, xs: np.ndarray, us: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
 
-    def rollout_feedback(
-        self, x0: np.ndarray, xs_ref: np.ndarray, us_ref: np.ndarray, k: np.ndarray, K: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]: ...
+    def cost(self, xs: np.ndarray, us: np.ndarray) -> float: ...
+
+    def cost_derivatives(self, xs, us, As, Bs) -> CostDerivatives: ...
 
 
 @dataclass
@@ -181,12 +158,11 @@ _PHASES = ("linearize", "cost_derivatives", "backward_pass", "line_search")
 
 
 class DDP:
-    """DDP solver for one (model, cost) problem, optionally with the controls boxed.
+    """DDP solver for one problem, optionally with the controls boxed.
 
     Parameters
     ----------
-    model : DiscreteModel
-    cost : TrajectoryCost
+    problem : Problem
     settings : DDPSettings
     control_bounds : (lower, upper), optional
         Box on the controls, lower <= u_k <= upper, each (nu,) or (N, nu) (per knot);
@@ -199,15 +175,14 @@ class DDP:
 
     def __init__(
         self,
-        model: DiscreteModel,
-        cost: TrajectoryCost,
+        problem: Problem,
         settings: DDPSettings,
         control_bounds: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
+        check_protocol("problem", problem, Problem)
         if not isinstance(settings, DDPSettings):
             raise ValueError(f"settings: expected DDPSettings, got {type(settings).__name__}")
-        self.model = model
-        self.cost = cost
+        self.problem = problem
         self.settings = settings
         self.control_bounds = None
         if control_bounds is not None:
@@ -217,7 +192,7 @@ class DDP:
                     f"{settings.line_search!r}"
                 )
             self.control_bounds = tuple(
-                _bound(name, b, model.nu)
+                _bound(name, b, problem.nu)
                 for name, b in zip(("lower", "upper"), control_bounds, strict=True)
             )
             try:
@@ -233,24 +208,30 @@ class DDP:
                     f"control_bounds: lower must be <= upper, entry {i}: "
                     f"{lower.ravel()[i]} > {upper.ravel()[i]}"
                 )
+        if settings.line_search == "closed_loop" and not getattr(
+            problem, "can_rollout_feedback", hasattr(problem, "rollout_feedback")
+        ):
+            raise ValueError(
+                "problem: the closed-loop line search needs rollout_feedback, which its "
+                "dynamics lack (planners.problem.Dynamics)"
+            )
 
-    def solve(self, x0, us_init, xs_init=None) -> DDPResult:
+    def solve(self, us_init, xs_init=None) -> DDPResult:
         """Run up to `settings.max_iterations` iterations from the nominal controls us_init.
 
-        x0 : (nx,); us_init : (N, nu); xs_init : (N+1, nx), optional rollout of us_init from
+        us_init : (N, nu); xs_init : (N+1, nx), optional rollout of us_init from the problem's
         x0 (recomputed if not given). Raises IntegrationError if the initial rollout fails.
         """
-        s, model = self.settings, self.model
-        x0 = as_vector("x0", x0, model.nx)
+        s, problem = self.settings, self.problem
+        n, nu = problem.horizon, problem.nu
         us = np.array(us_init, dtype=np.float64)
-        if us.ndim != 2 or us.shape[1] != model.nu or us.shape[0] < 1:
-            raise ValueError(f"us_init: expected shape (N, {model.nu}), got {us.shape}")
+        if us.shape != (n, nu):
+            raise ValueError(f"us_init: expected shape ({n}, {nu}) (the horizon), got {us.shape}")
         us = as_array("us_init", us, us.shape)
-        n = us.shape[0]
         if self.control_bounds is not None:
             lower, upper = (np.broadcast_to(b, us.shape) for b in self.control_bounds)
-            if lower.shape != (n, model.nu) or upper.shape != (n, model.nu):
-                raise ValueError(f"control_bounds: per-knot bounds must be ({n}, {model.nu})")
+            if lower.shape != (n, nu) or upper.shape != (n, nu):
+                raise ValueError(f"control_bounds: per-knot bounds must be ({n}, {nu})")
             self._box = box = (np.ascontiguousarray(lower), np.ascontiguousarray(upper))
             projected = np.clip(us, *box)
             if xs_init is not None and not np.array_equal(projected, us):
@@ -261,10 +242,10 @@ class DDP:
         clock = dict.fromkeys(("rollout", *_PHASES), 0.0)
         t0 = time.perf_counter()
         if xs_init is None:
-            xs = model.rollout(x0, us)
+            xs = problem.rollout(us)
         else:
-            xs = as_array("xs_init", xs_init, (n + 1, model.nx))
-        cost = float(self.cost.total(xs, us))
+            xs = as_array("xs_init", xs_init, (n + 1, problem.nx))
+        cost = float(problem.cost(xs, us))
         clock["rollout"] += time.perf_counter() - t0
         if not np.isfinite(cost):
             raise IntegrationError("the initial trajectory has a non-finite cost", knot=0)
@@ -272,20 +253,17 @@ class DDP:
         result = DDPResult(
             xs=xs,
             us=us,
-            k=np.zeros((n, model.nu)),
-            K=np.zeros((n, model.nu, model.nx)),
+            k=np.zeros((n, nu)),
+            K=np.zeros((n, nu, problem.nx)),
             costs=[cost],
         )
         mu = 0.0
         for _ in range(s.max_iterations):
             t = time.perf_counter()
-            As, Bs = model.linearize_trajectory(xs, us)
+            As, Bs = problem.linearize(xs, us)
             t1 = time.perf_counter()
             clock["linearize"] += t1 - t
-            if getattr(self.cost, "needs_linearization", False):
-                d = self.cost.derivatives(xs, us, As, Bs)
-            else:
-                d = self.cost.derivatives(xs, us)
+            d = problem.cost_derivatives(xs, us, As, Bs)
             t2 = time.perf_counter()
             clock["cost_derivatives"] += t2 - t1
             k, K, dV1, dV2, mu = self._backward_pass(As, Bs, d, mu, us)
@@ -301,7 +279,7 @@ class DDP:
                 result.stop_reason = "expected_decrease"
                 clock["line_search"] += time.perf_counter() - t3
                 break
-            accepted = self._line_search(x0, xs, us, cost, k, K, dus, first_order)
+            accepted = self._line_search(xs, us, cost, k, K, dus, first_order)
             clock["line_search"] += time.perf_counter() - t3
             step, tries, xs_new, us_new, cost_new = accepted
             result.line_search_tries.append(tries)
@@ -353,9 +331,9 @@ class DDP:
             if mu > s.regularization_max:
                 return None, None, 0.0, 0.0, mu
 
-    def _line_search(self, x0, xs, us, cost, k, K, dus, first_order):
+    def _line_search(self, xs, us, cost, k, K, dus, first_order):
         """Armijo search; returns (step, tries, xs, us, cost), xs None if every try failed."""
-        s, model = self.settings, self.model
+        s, problem = self.settings, self.problem
         step = 1.0
         for tries in range(1, s.max_line_search + 1):
             try:
@@ -363,10 +341,10 @@ class DDP:
                     us_try = us + step * dus
                     if self.control_bounds is not None:
                         us_try = np.clip(us_try, *self._box)
-                    xs_try = model.rollout(x0, us_try)
+                    xs_try = problem.rollout(us_try)
                 else:
-                    xs_try, us_try = model.rollout_feedback(x0, xs, us, step * k, K)
-                cost_try = float(self.cost.total(xs_try, us_try))
+                    xs_try, us_try = problem.rollout_feedback(xs, us, step * k, K)
+                cost_try = float(problem.cost(xs_try, us_try))
             except (IntegrationError, FloatingPointError):
                 cost_try = np.inf
             if np.isfinite(cost_try) and cost_try <= cost + s.armijo_kappa * step * first_order:

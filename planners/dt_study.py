@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from planners.cost import TrackingCost, TrackingWeights
+from planners.cost import TrackingWeights, tracking_problem
 from planners.ddp import DDP, DDPSettings
 from planners.guidance import DISCRETIZATIONS, DDPGuidance
 from planners.model_loop import closed_loop_cost, run_on_model
@@ -68,10 +68,10 @@ def prediction_error(
     v = np.array([0.0, 0.0, 0.0, KICK_SPEED, 0.0, 0.0])
     trim = system.trim_force
     x0 = np.concatenate(model.initial_state(q, v, trim))
-    cost = TrackingCost(
-        model, TrackingWeights.paper(), np.tile(q, (n + 1, 1)), np.zeros((n + 1, 6)), trim
+    problem = tracking_problem(
+        model, TrackingWeights.paper(), x0, np.tile(q, (n + 1, 1)), np.zeros((n + 1, 6)), trim
     )
-    plan = DDP(model, cost, DDPSettings()).solve(x0, np.tile(trim, (n, 1)))
+    plan = DDP(problem, DDPSettings()).solve(np.tile(trim, (n, 1)))
     plant = MidpointVI(system, PLANT_DT)
     x = np.concatenate(plant.initial_state(q, v, trim))
     substeps = round(dt / PLANT_DT)

@@ -49,9 +49,9 @@ from typing import Any, Literal
 import numpy as np
 
 from planners._validation import in_closed_interval, positive
-from planners.augmented_lagrangian import ALSettings, ConstraintStack, solve_constrained
-from planners.command_constraints import CommandLimitConstraints
-from planners.cost import TrackingCost, TrackingWeights
+from planners.augmented_lagrangian import ALSettings, solve_constrained, stack_knot_sets
+from planners.command_constraints import command_limit_sets
+from planners.cost import TrackingWeights, tracking_problem
 from planners.ddp import DDP, DDPResult, DDPSettings
 from planners.discretization import Discretization
 from planners.errors import IntegrationError
@@ -467,14 +467,15 @@ class DDPGuidance(RecedingHorizonGuidance):
             return MidpointVI(self.system, self.dt, self.alpha)
         return EulerDiscretization(self.system, self.dt)
 
-    def _constraints(self, model: Discretization, trim: np.ndarray) -> ConstraintStack | None:
-        """The plan's constraints: the command limits (if asked) and the task's obstacles."""
-        sets = []
+    def _constraints(self, model: Discretization, trim: np.ndarray) -> tuple | None:
+        """The plan's constraints, (knot 0's, knots 1 .. N-1's, knot N's): the command limits
+        (if asked) and the task's obstacles (not at knot 0: it is the measured state)."""
+        triples = []
         if self.command_limits:
-            sets.append(CommandLimitConstraints(model, *self._limits, trim))
+            triples.append(command_limit_sets(model, *self._limits, trim))
         if self._obstacles is not None:
-            sets.append(self._obstacles)
-        return ConstraintStack(*sets) if sets else None
+            triples.append((None, self._obstacles, self._obstacles))
+        return stack_knot_sets(*triples) if triples else None
 
     def _solve(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[Plan, SolveReport]:
         if self.model.system is not self.system:
@@ -487,16 +488,13 @@ class DDPGuidance(RecedingHorizonGuidance):
         )
         x0 = np.concatenate(model.initial_state(q, v, us_init[0]))
         q_ref, v_ref = self.references(t)
-        cost = TrackingCost(model, self.weights, q_ref, v_ref, trim)
+        constraints = self._constraints(model, trim)
+        problem = tracking_problem(model, self.weights, x0, q_ref, v_ref, trim, constraints)
         diagnostics: dict[str, Any] = {}
         multipliers = None
-        constraints = self._constraints(model, trim)
         if constraints is not None:
             constrained = solve_constrained(
-                model,
-                cost,
-                constraints,
-                x0,
+                problem,
                 us_init,
                 self.ddp_settings,
                 self.limit_settings,
@@ -507,14 +505,14 @@ class DDPGuidance(RecedingHorizonGuidance):
             knot, which = constrained.worst
             if constrained.feasible:
                 message = ""
-            elif constraints.units[which] == "m":
+            elif problem.constraint_units[which] == "m":
                 message = (
-                    f"{constraints.names[which]} short by {constrained.violation:.3g} m "
+                    f"{problem.constraint_names[which]} short by {constrained.violation:.3g} m "
                     f"at knot {knot}"
                 )
             else:
                 message = (
-                    f"{constraints.names[which]} above its limit by "
+                    f"{problem.constraint_names[which]} above its limit by "
                     f"{100 * constrained.violation:.2g} % (of the squared limit) at knot {knot}"
                 )
             diagnostics.update(
@@ -524,7 +522,7 @@ class DDPGuidance(RecedingHorizonGuidance):
                 plan_limits_message=message,
             )
         else:
-            result = DDP(model, cost, self.ddp_settings).solve(x0, us_init)
+            result = DDP(problem, self.ddp_settings).solve(us_init)
             plan_cost = result.cost
         velocities, _ = model.velocity_trajectory(result.xs, trim, jacobian=False)
         plan = Plan(t, self.dt, result.xs, result.us, velocities, plan_cost, multipliers)

@@ -18,9 +18,10 @@ from functools import partial
 
 import numpy as np
 
-from planners.augmented_lagrangian import ALSettings, ConstraintStack, solve_constrained
-from planners.command_constraints import CommandLimitConstraints
-from planners.cost import TrackingCost, TrackingWeights
+from planners.augmented_lagrangian import ALSettings, solve_constrained, stack_knot_sets
+from planners.command_constraints import command_limit_sets
+from planners.cost import TrackingWeights, tracking_problem
+from planners.ddp import DDP
 from planners.euler import EulerDiscretization
 from planners.guidance import planned_limits
 from planners.integrator_bench import QUICK_REPEATS, REPEATS, BenchRow, measure
@@ -55,7 +56,7 @@ def _problem():
 
 def _guidance_cases(exact_iterations: bool):
     """One cycle from a load kicked to 10 ft/s, cold started from the trim (N = 120)."""
-    from planners.ddp import DDP, DDPSettings
+    from planners.ddp import DDPSettings
 
     system, q, v, q_ref, v_ref = _problem()
     trim = system.trim_force
@@ -68,20 +69,19 @@ def _guidance_cases(exact_iterations: bool):
         ("Euler-DDP", EulerDiscretization(system, GUIDANCE_DT)),
     ):
         x0 = np.concatenate(model.initial_state(q, v, trim))
-        cost = TrackingCost(model, TrackingWeights.paper(), q_ref, v_ref, trim)
-        ddp = DDP(model, cost, settings)
-        cases.append((label, name, 1, partial(_ddp_plan, ddp, x0, us0)))
+        problem = _ProblemFactory(model, q_ref, v_ref, trim)
+        cases.append((label, name, 1, partial(_ddp_plan, problem, x0, settings, us0)))
         if exact_iterations and name == "VI-DDP":
             pole = ObstacleConstraints(POLE_AHEAD, 1.0, model.nx, model.nu)
+            limits = command_limit_sets(model, *DEFAULT_LIMITS, trim)
             for constraints, what in (
-                (CommandLimitConstraints(model, *DEFAULT_LIMITS, trim), "limits"),
-                (CommandLimitConstraints(model, *TIGHT_LIMITS, trim), "tight limits"),
-                (ConstraintStack(CommandLimitConstraints(model, *DEFAULT_LIMITS, trim), pole),
-                 "limits, a pole ahead"),
-            ):  # fmt: skip
-                plan = partial(_limited_plan, model, cost, constraints, settings, x0, us0)
+                (limits, "limits"),
+                (command_limit_sets(model, *TIGHT_LIMITS, trim), "tight limits"),
+                (stack_knot_sets(limits, (None, pole, pole)), "limits, a pole ahead"),
+            ):
+                plan = partial(_limited_plan, problem, x0, constraints, settings, us0)
                 cases.append((label, f"VI-DDP, {what}", 1, plan))
-            plan = _next_cycle(model, cost, constraints, settings, x0, us0)
+            plan = _next_cycle(problem, x0, constraints, settings, us0)
             cases.append((label, "VI-DDP, limits, a pole ahead, the next cycle", 1, plan))
     if exact_iterations:
         cases += _acados_cases(system, q, v, q_ref, v_ref)
@@ -130,31 +130,43 @@ def _acados_cases(system, q, v, q_ref, v_ref):
     return cases
 
 
-# Each case returns its plan: (its own cost, its controls (N, 3) [N]).
+class _ProblemFactory:
+    """The benchmark's eq. 67 problem on a model from a given state, with given constraints."""
+
+    def __init__(self, model, q_ref, v_ref, trim) -> None:
+        self.model, self.q_ref, self.v_ref, self.trim = model, q_ref, v_ref, trim
+
+    def __call__(self, x0, constraints=None):
+        return tracking_problem(self.model, TrackingWeights.paper(), x0, self.q_ref, self.v_ref,
+                                self.trim, constraints)  # fmt: skip
 
 
-def _ddp_plan(ddp, x0, us0):
-    result = ddp.solve(x0, us0)
+# Each case returns its plan: (its own cost, its controls (N, 3) [N]). The problem is built
+# inside the timed call, as the guidance builds one every cycle.
+
+
+def _ddp_plan(problem, x0, settings, us0):
+    result = DDP(problem(x0), settings).solve(us0)
     return result.cost, result.us
 
 
-def _limited_plan(model, cost, constraints, settings, x0, us0):
-    result = solve_constrained(model, cost, constraints, x0, us0, settings, ALSettings())
+def _limited_plan(problem, x0, constraints, settings, us0):
+    result = solve_constrained(problem(x0, constraints), us0, settings, ALSettings())
     return result.cost, result.ddp.us
 
 
-def _next_cycle(model, cost, constraints, settings, x0, us0):
+def _next_cycle(problem, x0, constraints, settings, us0):
     """The receding horizon's next cycle (0.1 s later, the reference constant) after a cold
     solve: warm started from its controls and multipliers shifted by one knot, as the
     guidance does."""
-    cold = solve_constrained(model, cost, constraints, x0, us0, settings, ALSettings())
+    cold = solve_constrained(problem(x0, constraints), us0, settings, ALSettings())
     x1 = cold.ddp.xs[1]
     us1 = np.vstack([cold.ddp.us[1:], cold.ddp.us[-1:]])
     multipliers = np.vstack([cold.multipliers[1:], cold.multipliers[-1:]])
 
     def plan():
         result = solve_constrained(
-            model, cost, constraints, x1, us1, settings, ALSettings(), multipliers=multipliers
+            problem(x1, constraints), us1, settings, ALSettings(), multipliers=multipliers
         )
         return result.cost, None
 
@@ -178,8 +190,8 @@ def _cost_on_the_vi(us: np.ndarray) -> float:
     system, q, v, q_ref, v_ref = _problem()
     model = MidpointVI(system, GUIDANCE_DT)
     x0 = np.concatenate(model.initial_state(q, v, system.trim_force))
-    cost = TrackingCost(model, TrackingWeights.paper(), q_ref, v_ref, system.trim_force)
-    return float(cost.total(model.rollout(x0, us), us))
+    problem = tracking_problem(model, TrackingWeights.paper(), x0, q_ref, v_ref, system.trim_force)
+    return problem.cost(problem.rollout(us), us)
 
 
 def guidance_benchmark(

@@ -1,6 +1,7 @@
 """The task's obstacles as inequality constraints on a plan's knots (the slung model).
 
-At every knot k = 1 .. N (x_0 is the measured state) five points of the model keep the task's
+At every knot of its window (a problem gives them to knots 1 .. N: x_0 is the measured state)
+five points of the model keep the task's
 clearance c [m] plus their radius r_j: the vehicle point (r = VEHICLE_RADIUS), the load
 (r = LOAD_RADIUS) and three points of the line at 1/4, 1/2 and 3/4 of the way from the hook
 (r = 0). Each constraint is in metres, <= 0 when held, the larger of
@@ -53,7 +54,7 @@ class ObstacleConstraints:
 
     names = OBSTACLE_CONSTRAINT_NAMES
     size = len(OBSTACLE_CONSTRAINT_NAMES)
-    unit = "m"
+    units = ("m",) * len(OBSTACLE_CONSTRAINT_NAMES)
 
     def __init__(self, obstacles: Obstacles, clearance: float, nx: int, nu: int) -> None:
         if not isinstance(obstacles, Obstacles):
@@ -72,11 +73,10 @@ class ObstacleConstraints:
         self.nx, self.nu = nx, nu
 
     def evaluate(self, xs, us) -> np.ndarray:
-        """g : (N+1, 5) [m], knot 0's entries -1."""
+        """g : (K+1, 5) [m] of the window xs : (K+1, nx)."""
         g = np.empty((xs.shape[0], self.size))
         _values(np.ascontiguousarray(xs[:, :6]), self._weights, self.margin, self._poles,
                 self._walls, FLANK_ROUNDING, g)  # fmt: skip
-        g[0] = -1.0
         return g
 
     def jacobians(self, xs, us, As, Bs, knots, which) -> tuple[np.ndarray, np.ndarray]:
@@ -143,8 +143,6 @@ def _gradients(q, knots, which, weights, margins, poles, walls, eps, gx):
     """gx (P, nx): dg/dq of the entries (knots[i], which[i]) in its first 6 columns."""
     for i in range(knots.shape[0]):
         k, j = knots[i], which[i]
-        if k == 0:
-            continue
         _, dx, dy, dz = _at(q, k, j, weights, margins, poles, walls, eps)
         wv, wl = weights[j, 0], weights[j, 1]
         for a, d in enumerate((dx, dy, dz)):

@@ -4,7 +4,7 @@
     e_u = u - u_trim,
 
 with diagonal weights on q = [vehicle, load] positions, their velocities and the force on
-the vehicle. The planners minimize it (planners.cost.TrackingCost) and the environment's
+the vehicle. The planners minimize it (planners.cost.tracking_problem) and the environment's
 reward is minus it on the true state, so learners and planners share one objective.
 
 Units of the weights. The paper states its weights (Sec. 6.1) without units and works in feet

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from planners import acados_guidance, acados_ocp
 from planners.acados_ocp import GuidanceOCP, SolverKey, cartesian, minimal_state
-from planners.cost import TrackingCost, TrackingWeights
+from planners.cost import TrackingWeights, tracking_problem
 from planners.ddp import DDP, DDPSettings
 from planners.systems import SlungLoadPointMass
 from planners.variational import MidpointVI
@@ -61,10 +61,10 @@ def problem():
 def converged_vi_ddp(system, q, v, q_ref, v_ref):
     model = MidpointVI(system, DT)
     trim = system.trim_force
-    cost = TrackingCost(model, TrackingWeights.paper(), q_ref, v_ref, trim)
     x0 = np.concatenate(model.initial_state(q, v, trim))
+    problem = tracking_problem(model, TrackingWeights.paper(), x0, q_ref, v_ref, trim)
     settings = DDPSettings(max_iterations=200, min_expected_decrease=1e-12)
-    return DDP(model, cost, settings).solve(x0, np.tile(trim, (N, 1))), cost
+    return DDP(problem, settings).solve(np.tile(trim, (N, 1))), problem
 
 
 def solve_ocp(integrator, solver, system, q, v, q_ref, v_ref, iterations=50):
@@ -81,12 +81,12 @@ def test_with_the_vi_as_dynamics_acados_and_vi_ddp_meet_at_the_same_optimum():
     # Gauss-Newton Hessian on a QP by HPIPM): they must agree to their convergence tolerance
     # (measured: 1e-12 relative in cost, 6e-5 N in controls of a 665 N trim)
     system, q, v, q_ref, v_ref = problem()
-    ddp, cost = converged_vi_ddp(system, q, v, q_ref, v_ref)
+    ddp, vi_problem = converged_vi_ddp(system, q, v, q_ref, v_ref)
     _, sol = solve_ocp("vi", "sqp", system, q, v, q_ref, v_ref)
     assert sol.status == 0
     assert sol.cost == pytest.approx(ddp.cost, rel=1e-9)
     # acados' cost is eq. 67 itself (the stage terms scaled by dt, W = 2 diag(w))
-    assert cost.total(sol.xs, sol.us) == pytest.approx(sol.cost, rel=1e-12)
+    assert vi_problem.cost(sol.xs, sol.us) == pytest.approx(sol.cost, rel=1e-12)
     # [N]: 3x the measured 6e-5, for the two solvers' different paths to the same optimum
     np.testing.assert_allclose(sol.us, ddp.us, atol=2e-4)
     np.testing.assert_allclose(sol.xs, ddp.xs, atol=2e-4)
@@ -126,7 +126,7 @@ def test_with_drag_acados_on_the_vi_and_vi_ddp_meet_at_the_same_optimum():
     # test's tolerances (measured: cost 2e-15 relative, controls 6e-7 N, states 3e-7)
     calm, q, v, q_ref, v_ref = problem()
     system = windy(calm)
-    ddp, cost = converged_vi_ddp(system, q, v, q_ref, v_ref)
+    ddp, vi_problem = converged_vi_ddp(system, q, v, q_ref, v_ref)
     ocp, still = solve_ocp("vi", "sqp", calm, q, v, q_ref, v_ref)
     ocp.set_system(system)
     x0 = ocp.initial_state(q, v)
@@ -134,7 +134,7 @@ def test_with_drag_acados_on_the_vi_and_vi_ddp_meet_at_the_same_optimum():
                     v_ref)  # fmt: skip
     assert sol.status == 0 and still.status == 0
     assert sol.cost == pytest.approx(ddp.cost, rel=1e-9)
-    assert cost.total(sol.xs, sol.us) == pytest.approx(sol.cost, rel=1e-12)
+    assert vi_problem.cost(sol.xs, sol.us) == pytest.approx(sol.cost, rel=1e-12)
     np.testing.assert_allclose(sol.us, ddp.us, atol=2e-4)
     np.testing.assert_allclose(sol.xs, ddp.xs, atol=2e-4)
     # the wind changed the plan: the vehicle leans the line into it

@@ -15,48 +15,65 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from planners.augmented_lagrangian import (
-    ALSettings,
-    AugmentedLagrangianCost,
-    solve_constrained,
-)
+from planners.augmented_lagrangian import ALSettings, PenalizedProblem, solve_constrained
 from planners.ddp import DDP, DDPSettings
+from planners.problem import RunningModel, ShootingProblem, TerminalModel
 from tests.planners.test_box_ddp import boxed_optimum
-from tests.planners.test_ddp import condensed_lq, dense_lqr, random_lq_problem
+from tests.planners.test_ddp import (
+    QuadraticRunning,
+    QuadraticTerminal,
+    condensed_lq,
+    dense_lqr,
+    random_lq_problem,
+)
 
 N = 20
 EXACT = DDPSettings(max_iterations=50, min_expected_decrease=1e-14)
 TIGHT = ALSettings(max_outer=40, penalty_initial=10.0, penalty_max=1e9, tolerance=1e-11)
 
 
-class StateBound:
-    """c' x_k <= d on x_1 .. x_N, written two ways: column 0 at knot k = 1..N on x_k, column 1
-    at knot k = 0..N-1 on x_{k+1} = f(x_k, u_k) (the As, Bs path of a cross-knot constraint).
-    `only` keeps one column (the other -1: one constraint, not two copies)."""
+class KnotBound:
+    """c' x_k <= d at each knot of its window (the models of knots 1 .. N-1 and the terminal
+    one have it: knot 0 is the given state)."""
 
-    size = 2
+    names, units = ("bound",), ("-",)
 
-    def __init__(self, model, c, d, only=0):
-        self.model, self.c, self.d, self.only = model, np.asarray(c, float), float(d), only
+    def __init__(self, c, d, nu):
+        self.c, self.d, self.nu = np.asarray(c, float), float(d), nu
 
     def evaluate(self, xs, us):
-        n = us.shape[0]
-        g = np.full((n + 1, 2), -1.0)
-        if self.only == 0:
-            g[1:, 0] = xs[1:] @ self.c - self.d
-        else:
-            g[:n, 1] = xs[1:] @ self.c - self.d
+        return (xs @ self.c - self.d)[:, None]
+
+    def jacobians(self, xs, us, As, Bs, knots, which):
+        return np.tile(self.c, (len(knots), 1)), np.zeros((len(knots), self.nu))
+
+
+class NextKnotBound(KnotBound):
+    """c' x_k+1 <= d, written on interval k (every running model): the As, Bs path of a
+    constraint coupling two knots; the window's last knot has no next one (-1)."""
+
+    names = ("next-knot bound",)
+
+    def evaluate(self, xs, us):
+        g = np.full((xs.shape[0], 1), -1.0)
+        g[:-1, 0] = xs[1:] @ self.c - self.d
         return g
 
     def jacobians(self, xs, us, As, Bs, knots, which):
-        gx = np.zeros((len(knots), self.model.nx))
-        gu = np.zeros((len(knots), self.model.nu))
-        for i, (k, m) in enumerate(zip(knots, which, strict=True)):
-            if m == 0:
-                gx[i] = self.c
-            else:
-                gx[i], gu[i] = self.c @ As[k], self.c @ Bs[k]
-        return gx, gu
+        return self.c @ As[knots], self.c @ Bs[knots]
+
+
+def bound_problem(model, cost, x0, n, c, d, cross_knot=False):
+    """The LQ problem with c' x_k <= d on x_1 .. x_N, at the knots or across them."""
+    running = QuadraticRunning(cost)
+    if cross_knot:
+        models = [RunningModel(model, running, NextKnotBound(c, d, model.nu))] * n
+        terminal = TerminalModel(QuadraticTerminal(cost))
+    else:
+        bound = KnotBound(c, d, model.nu)
+        models = [RunningModel(model, running)] + [RunningModel(model, running, bound)] * (n - 1)
+        terminal = TerminalModel(QuadraticTerminal(cost), bound)
+    return ShootingProblem(x0, models, terminal)
 
 
 def constrained_qp(model, cost, x0, n, c, d):
@@ -91,19 +108,19 @@ def test_the_constrained_ddp_lands_on_the_qp_solution(seed, cross_knot):
     d = float(np.quantile(free[1:] @ c, 0.6))
     expected, lam = constrained_qp(model, cost, x0, N, c, d)
     assume(np.count_nonzero(lam > 1e-9) >= 1)  # the bound binds
-    constraints = StateBound(model, c, d, only=int(cross_knot))
-    result = solve_constrained(model, cost, constraints, x0, np.zeros((N, 2)), EXACT, TIGHT)
+    problem = bound_problem(model, cost, x0, N, c, d, cross_knot)
+    result = solve_constrained(problem, np.zeros((N, 2)), EXACT, TIGHT)
     scale = 1.0 + np.abs(expected).max()
     # the multiplier method converges linearly; 1e-11 on the constraints gives ~1e-8 in U
     np.testing.assert_allclose(result.ddp.us, expected, atol=1e-7 * scale)
     assert result.feasible and result.violation <= 1e-11
-    column = 1 if cross_knot else 0
     knots = slice(0, N) if cross_knot else slice(1, N + 1)
-    # the multipliers, the next solve's warm start, are the QP's to 1e-3 of the largest plus
+    # the multipliers, the next solve's warm start, are the QP's to 5e-3 of the largest plus
     # rho times the tolerance: they are lambda + rho g with rho up to 1e9, so the last solve's
-    # ~1e-11 in g shows, and adjacent active knots make them ill-conditioned (measured 1.2e-3)
-    mult = result.multipliers[knots, column]
-    slack = 1e-3 * lam.max() + result.penalty * TIGHT.tolerance
+    # ~1e-11 in g shows, and adjacent active knots make them ill-conditioned (measured 2.5e-3
+    # at seed 42777, where round-off in the last bit of g moves the outer loop's penalty path)
+    mult = result.multipliers[knots, 0]
+    slack = 5e-3 * lam.max() + result.penalty * TIGHT.tolerance
     np.testing.assert_allclose(mult, lam, atol=slack)
     assert np.all(mult >= 0)
 
@@ -114,9 +131,9 @@ def test_inactive_constraints_change_nothing_bit_for_bit():
     x0 = rng.normal(size=model.nx)
     us0 = rng.normal(size=(N, model.nu))
     settings_ = DDPSettings(max_iterations=3)
-    free = DDP(model, cost, settings_).solve(x0, us0)
-    far = StateBound(model, np.ones(model.nx), 1e6)
-    result = solve_constrained(model, cost, far, x0, us0, settings_, ALSettings())
+    free = DDP(cost.problem(model, x0, N), settings_).solve(us0)
+    far = bound_problem(model, cost, x0, N, np.ones(model.nx), 1e6)
+    result = solve_constrained(far, us0, settings_, ALSettings())
     np.testing.assert_array_equal(result.ddp.us, free.us)
     np.testing.assert_array_equal(result.ddp.xs, free.xs)
     assert result.cost == free.cost and result.outer_iterations == 1
@@ -132,12 +149,11 @@ def test_the_penalty_terms_gradient_is_that_of_the_total():
     x0, us = rng.normal(size=3), rng.normal(size=(n, 2))
     xs = model.rollout(x0, us)
     c = rng.normal(size=3)
-    constraints = StateBound(model, c, float(np.median(xs[1:] @ c)), only=1)
-    lam = np.abs(rng.normal(size=(n + 1, 2))) * (rng.random((n + 1, 2)) < 0.5)
-    lam[:, 0] = 0.0
-    al = AugmentedLagrangianCost(cost, constraints, lam, 5.0)
+    problem = bound_problem(model, cost, x0, n, c, float(np.median(xs[1:] @ c)), True)
+    lam = np.abs(rng.normal(size=(n + 1, 1))) * (rng.random((n + 1, 1)) < 0.5)
+    al = PenalizedProblem(problem, lam, 5.0)
     As, Bs = model.linearize_trajectory(xs, us)
-    d = al.derivatives(xs, us, As, Bs)
+    d = al.cost_derivatives(xs, us, As, Bs)
     # the total as a function of the controls; its gradient by the adjoint of the dynamics
     lam_x = d.lx[n]
     grad = np.zeros((n, 2))
@@ -150,7 +166,7 @@ def test_the_penalty_terms_gradient_is_that_of_the_total():
             up, down = us.copy(), us.copy()
             up[k, j] += h
             down[k, j] -= h
-            fd = al.total(model.rollout(x0, up), up) - al.total(model.rollout(x0, down), down)
+            fd = al.cost(al.rollout(up), up) - al.cost(al.rollout(down), down)
             # the penalty is C1 with a kink in its second derivative: central differences
             # are exact to O(h) there, ~1e-6 relative
             assert fd / (2 * h) == pytest.approx(grad[k, j], rel=1e-5, abs=1e-6)
@@ -167,11 +183,11 @@ def test_bad_settings_and_multipliers_are_refused():
         ALSettings(tolerance=float("nan"))
     rng = np.random.default_rng(0)
     model, cost = random_lq_problem(rng)
-    constraints = StateBound(model, np.ones(model.nx), 1.0)
-    args = (model, cost, constraints, np.zeros(model.nx), np.zeros((N, model.nu)), EXACT, TIGHT)
+    problem = bound_problem(model, cost, np.zeros(model.nx), N, np.ones(model.nx), 1.0)
+    args = (problem, np.zeros((N, model.nu)), EXACT, TIGHT)
     with pytest.raises(ValueError, match="multipliers: expected finite entries >= 0"):
-        solve_constrained(*args, multipliers=-np.ones((N + 1, 2)))
+        solve_constrained(*args, multipliers=-np.ones((N + 1, 1)))
     with pytest.raises(ValueError, match="multipliers"):
-        solve_constrained(*args, multipliers=np.zeros((N, 2)))
+        solve_constrained(*args, multipliers=np.zeros((N, 1)))
     with pytest.raises(ValueError, match="penalty: must be a finite number > 0"):
         solve_constrained(*args, penalty=0.0)

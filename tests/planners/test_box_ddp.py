@@ -50,9 +50,10 @@ def test_box_ddp_lands_on_the_qp_solution_with_active_bounds(seed):
     expected = boxed_optimum(H, g, np.tile(lower, n), np.tile(upper, n)).reshape(n, 2)
     active = np.mean((expected <= lower + 1e-9) | (expected >= upper - 1e-9))
     assert active > 0.2  # the bounds bind: this is a constrained problem
-    ddp = DDP(model, cost, DDPSettings(max_iterations=50, min_expected_decrease=1e-14),
+    ddp = DDP(cost.problem(model, x0, n),
+              DDPSettings(max_iterations=50, min_expected_decrease=1e-14),
               control_bounds=(lower, upper))  # fmt: skip
-    result = ddp.solve(x0, rng.normal(size=(n, 2)))
+    result = ddp.solve(rng.normal(size=(n, 2)))
     scale = 1.0 + np.abs(expected).max()
     # round-off: the QP's Hessian has condition ~1e4, so the two solutions agree to ~1e-10
     np.testing.assert_allclose(result.us, expected, rtol=0, atol=1e-8 * scale)
@@ -67,10 +68,11 @@ def test_bounds_that_do_not_bind_change_nothing():
     rng = np.random.default_rng(3)
     model, cost = random_lq_problem(rng)
     x0, us0 = rng.normal(size=model.nx), rng.normal(size=(30, model.nu))
-    free = DDP(model, cost, DDPSettings(max_iterations=1)).solve(x0, us0)
+    problem = cost.problem(model, x0, 30)
+    free = DDP(problem, DDPSettings(max_iterations=1)).solve(us0)
     wide = np.full(model.nu, 1e6)
-    boxed = DDP(model, cost, DDPSettings(max_iterations=1), control_bounds=(-wide, wide))
-    result = boxed.solve(x0, us0)
+    boxed = DDP(problem, DDPSettings(max_iterations=1), control_bounds=(-wide, wide))
+    result = boxed.solve(us0)
     np.testing.assert_allclose(result.us, free.us, rtol=0, atol=1e-10)
     np.testing.assert_allclose(result.K, free.K, rtol=0, atol=1e-10)
 
@@ -83,9 +85,10 @@ def test_per_knot_bounds_and_feedback_only_on_free_entries():
     lower = np.full((n, 2), -np.inf)
     upper = np.full((n, 2), np.inf)
     lower[:, 0] = upper[:, 0] = 0.25  # the first input pinned at 0.25
-    ddp = DDP(model, cost, DDPSettings(max_iterations=30, min_expected_decrease=1e-14),
+    ddp = DDP(cost.problem(model, x0, n),
+              DDPSettings(max_iterations=30, min_expected_decrease=1e-14),
               control_bounds=(lower, upper))  # fmt: skip
-    result = ddp.solve(x0, np.zeros((n, 2)))
+    result = ddp.solve(np.zeros((n, 2)))
     np.testing.assert_array_equal(result.us[:, 0], 0.25)
     np.testing.assert_array_equal(result.K[:, 0, :], 0.0)  # no feedback on a held input
     H, g = condensed_lq(model, cost, x0, n)
@@ -121,16 +124,16 @@ def test_box_qp_meets_the_kkt_conditions(seed, n):
 )
 def test_bad_bounds_are_refused(bounds, words):
     model, cost = random_lq_problem(np.random.default_rng(0), nx=4, nu=2)
+    problem = cost.problem(model, np.zeros(4), 5)
     with pytest.raises(ValueError, match="control_bounds"):
         try:
-            DDP(model, cost, DDPSettings(), control_bounds=bounds)
+            DDP(problem, DDPSettings(), control_bounds=bounds)
         except ValueError as err:
             assert words in str(err)
             raise
     with pytest.raises(ValueError, match="open_loop"):
         DDP(
-            model,
-            cost,
+            problem,
             DDPSettings(line_search="closed_loop"),
             control_bounds=(-1.0 * np.ones(2), np.ones(2)),
         )

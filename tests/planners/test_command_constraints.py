@@ -8,7 +8,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.command_constraints import CONSTRAINT_NAMES, CommandLimitConstraints
+from planners.command_constraints import (
+    CONSTRAINT_NAMES,
+    CommandLimitConstraints,
+    command_limit_sets,
+)
+from planners.cost import TrackingWeights, tracking_problem
 from planners.euler import EulerDiscretization
 from planners.guidance import LIMIT_MARGIN, VIDDPGuidance
 from planners.numdiff import central_jacobian
@@ -42,12 +47,17 @@ def test_the_jacobians_are_central_differences_through_the_dynamics(seed, discre
     system = SlungLoadPointMass(air_velocity=(wind, -0.5 * wind))
     model = MidpointVI(system, 0.1) if discretization == "vi" else EulerDiscretization(system, 0.1)
     xs, us = _trajectory(rng, model)
-    constraints = CommandLimitConstraints(model, *LIMITS, system.trim_force)
+    n, trim = len(us), system.trim_force
+    # the guidance's layout: knot 0 the accelerations, knots 1 .. N-1 all, knot N the speed
+    sets = command_limit_sets(model, *LIMITS, trim)
+    zeros = np.zeros((n + 1, 6))
+    problem = tracking_problem(model, TrackingWeights.paper(), xs[0], zeros, zeros, trim, sets)
+    assert problem.constraint_names == CONSTRAINT_NAMES
     As, Bs = model.linearize_trajectory(xs, us)
-    g = constraints.evaluate(xs, us)
-    n, m = len(us), constraints.size
+    g = problem.constraints(xs, us)
+    m = problem.constraint_size
     knots, which = np.divmod(np.arange((n + 1) * m), m)
-    gx, gu = constraints.jacobians(xs, us, As, Bs, knots, which)
+    gx, gu = problem.constraint_jacobians(xs, us, As, Bs, knots, which)
     gx, gu = gx.reshape(n + 1, m, -1), gu.reshape(n + 1, m, -1)
     nq = model.nq
 
@@ -61,7 +71,7 @@ def test_the_jacobians_are_central_differences_through_the_dynamics(seed, discre
             if k < n:
                 controls[k] = u
                 trial[k + 1] = np.concatenate(model.step(x[:nq], x[nq:], u))
-            return constraints.evaluate(trial, controls)[k]
+            return problem.constraints(trial, controls)[k]
 
         return at
 
@@ -73,9 +83,13 @@ def test_the_jacobians_are_central_differences_through_the_dynamics(seed, discre
         scale = 1.0 + np.abs(fd).max()
         np.testing.assert_allclose(gx[k], fd[:, : model.nx], atol=1e-6 * scale)
         np.testing.assert_allclose(gu[k], fd[:, model.nx :], atol=1e-6 * scale)  # 0 at knot N
-    # the entries a knot does not have: the measured speed at knot 0, no acceleration at N
+    # the entries a knot's model has not: the measured speed at knot 0, no acceleration at N
     assert g[0, 0] == -1.0 and np.all(g[n, 1:] == -1.0)
     assert not gx[0, 0].any() and not gx[n, 1:].any()
+    # one set on a window: a row per knot, the last without its accelerations
+    window = CommandLimitConstraints(model, *LIMITS, trim).evaluate(xs[2:], us[2:])
+    np.testing.assert_array_equal(window[:-1], g[2:n])
+    assert window[-1, 0] == g[n, 0] and np.all(window[-1, 1:] == -1.0)
     # the compiled values equal the module docstring's formulas written out
     vs, _ = model.velocity_trajectory(xs, system.trim_force, jacobian=False)
     v, a = vs[:, :3], np.diff(vs[:, :3], axis=0) / model.dt
@@ -88,6 +102,8 @@ def test_bad_limits_are_refused():
     model = MidpointVI(SlungLoadPointMass(), 0.1)
     with pytest.raises(ValueError, match="horizontal_acceleration: must be"):
         CommandLimitConstraints(model, 5.0, -1.0, 3.0, model.system.trim_force)
+    with pytest.raises(ValueError, match="entries: must be some of"):
+        CommandLimitConstraints(model, 5.0, 4.0, 3.0, model.system.trim_force, entries=("tilt",))
     with pytest.raises(ValueError, match="command_limits: must be a bool"):
         VIDDPGuidance(command_limits="yes")
 

@@ -7,11 +7,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planners.cost import TrackingCost, TrackingWeights
-from planners.ddp import DDP, CostDerivatives, DDPSettings
+from planners.cost import TrackingWeights, tracking_problem
+from planners.ddp import DDP, DDPSettings
 from planners.errors import IntegrationError
 from planners.euler import EulerDiscretization
 from planners.numdiff import central_jacobian
+from planners.problem import CostDerivatives, RunningModel, ShootingProblem, TerminalModel
 from planners.systems import SlungLoadPointMass
 from planners.variational import MidpointVI
 
@@ -43,19 +44,45 @@ class QuadraticCost:
     def __init__(self, Q, R, Nxu, q, r, Qf, qf):
         self.Q, self.R, self.N, self.q, self.r, self.Qf, self.qf = Q, R, Nxu, q, r, Qf, qf
 
-    def total(self, xs, us):
-        run = sum(
-            0.5 * x @ self.Q @ x + 0.5 * u @ self.R @ u + u @ self.N @ x + self.q @ x + self.r @ u
-            for x, u in zip(xs[:-1], us, strict=True)
+    def problem(self, model, x0, n, constraints=(None, None)) -> ShootingProblem:
+        """The LQ problem on n knots from x0; constraints: (knots 0 .. N-1's, knot N's)."""
+        running = RunningModel(model, QuadraticRunning(self), constraints[0])
+        return ShootingProblem(
+            x0, [running] * n, TerminalModel(QuadraticTerminal(self), constraints[1])
         )
-        return float(run + 0.5 * xs[-1] @ self.Qf @ xs[-1] + self.qf @ xs[-1])
 
-    def derivatives(self, xs, us):
-        n = len(us)
-        lx = np.vstack([xs[:-1] @ self.Q + us @ self.N + self.q, xs[-1] @ self.Qf + self.qf])
-        lu = us @ self.R + xs[:-1] @ self.N.T + self.r
-        lxx = np.concatenate([np.tile(self.Q, (n, 1, 1)), self.Qf[None]])
-        return CostDerivatives(lx, lu, lxx, np.tile(self.R, (n, 1, 1)), np.tile(self.N, (n, 1, 1)))
+
+class QuadraticRunning:
+    def __init__(self, c):
+        self.c = c
+
+    def value(self, xs, us, reference):
+        c = self.c
+        return float(sum(
+            0.5 * x @ c.Q @ x + 0.5 * u @ c.R @ u + u @ c.N @ x + c.q @ x + c.r @ u
+            for x, u in zip(xs, us, strict=True)
+        ))  # fmt: skip
+
+    def derivatives(self, xs, us, reference):
+        c, n = self.c, len(us)
+        return CostDerivatives(
+            xs @ c.Q + us @ c.N + c.q,
+            us @ c.R + xs @ c.N.T + c.r,
+            np.tile(c.Q, (n, 1, 1)),
+            np.tile(c.R, (n, 1, 1)),
+            np.tile(c.N, (n, 1, 1)),
+        )
+
+
+class QuadraticTerminal:
+    def __init__(self, c):
+        self.c = c
+
+    def value(self, x, reference):
+        return float(0.5 * x @ self.c.Qf @ x + self.c.qf @ x)
+
+    def derivatives(self, x, reference):
+        return x @ self.c.Qf + self.c.qf, self.c.Qf
 
 
 def dense_lqr(model, cost, x0, n):
@@ -121,14 +148,15 @@ def test_one_iteration_lands_on_the_lqr_solution(seed):
     n = 30
     x0 = rng.normal(size=model.nx)
     us0 = rng.normal(size=(n, model.nu))
-    result = DDP(model, cost, DDPSettings(max_iterations=1)).solve(x0, us0)
+    problem = cost.problem(model, x0, n)
+    result = DDP(problem, DDPSettings(max_iterations=1)).solve(us0)
     u_star = dense_lqr(model, cost, x0, n)
     assert result.iterations == 1 and result.steps == [1.0]
     np.testing.assert_allclose(result.us, u_star, rtol=0, atol=1e-8 * (1 + np.abs(u_star).max()))
     # on an LQ problem the quadratic model is exact: actual decrease = model decrease
     assert result.surprise[0] == pytest.approx(1.0, abs=1e-8)
     # and a second iteration finds nothing left to gain
-    again = DDP(model, cost, DDPSettings(max_iterations=3)).solve(x0, result.us)
+    again = DDP(problem, DDPSettings(max_iterations=3)).solve(result.us)
     assert again.stop_reason == "expected_decrease" and again.iterations == 1
 
 
@@ -139,16 +167,16 @@ def test_lqr_on_the_euler_mass_spring_tracking_cost():
     model = EulerDiscretization(MassSpring(), 0.05)
     n = 80
     t = 0.05 * np.arange(n + 1)
-    cost = TrackingCost(
+    problem = tracking_problem(
         model,
         TrackingWeights(position=(4.0,), velocity=(0.5,), control=(0.2,), terminal=(10.0,)),
+        np.array([0.3, 0.0]),
         q_ref=np.sin(t)[:, None],
         v_ref=np.cos(t)[:, None],
         u_ref=np.zeros(1),
     )
-    x0 = np.array([0.3, 0.0])
-    one = DDP(model, cost, DDPSettings(max_iterations=1)).solve(x0, np.zeros((n, 1)))
-    many = DDP(model, cost, DDPSettings(max_iterations=10)).solve(x0, one.us)
+    one = DDP(problem, DDPSettings(max_iterations=1)).solve(np.zeros((n, 1)))
+    many = DDP(problem, DDPSettings(max_iterations=10)).solve(one.us)
     np.testing.assert_allclose(one.us, many.us, atol=1e-9)
     assert many.iterations == 1 and many.stop_reason == "expected_decrease"
 
@@ -158,30 +186,40 @@ def hover_problem(model, swing=3.0, kick=3.05, n=120, weights=None):
     q = qh.copy()
     q[3] += swing
     x0 = np.concatenate(model.initial_state(q, np.array([0, 0, 0, kick, 0, 0.0]), SLUNG.trim_force))
-    cost = TrackingCost(
+    problem = tracking_problem(
         model,
         weights or TrackingWeights.paper(),
+        x0,
         np.tile(qh, (n + 1, 1)),
         np.zeros((n + 1, 6)),
         SLUNG.trim_force,
     )
-    return x0, cost, np.tile(SLUNG.trim_force, (n, 1))
+    return problem, np.tile(SLUNG.trim_force, (n, 1))
 
 
 @pytest.mark.parametrize("line_search", ["open_loop", "closed_loop"])
 @pytest.mark.parametrize("model", [MidpointVI(SLUNG, 0.1), EulerDiscretization(SLUNG, 0.1)])
 def test_cost_never_increases_and_armijo_holds(model, line_search):
-    x0, cost, us0 = hover_problem(model)
+    problem, us0 = hover_problem(model)
     s = DDPSettings(max_iterations=8, line_search=line_search)
-    result = DDP(model, cost, s).solve(x0, us0)
+    result = DDP(problem, s).solve(us0)
     assert result.iterations >= 2
     assert np.all(np.diff(result.costs) <= 0)
     for expected, actual in zip(result.expected_decrease, result.actual_decrease, strict=True):
         assert actual >= s.armijo_kappa * expected > 0
     # the returned trajectory is the rollout of the returned controls, with that cost
-    np.testing.assert_allclose(model.rollout(x0, result.us), result.xs, atol=1e-9)
-    assert cost.total(result.xs, result.us) == pytest.approx(result.cost, rel=1e-12)
+    np.testing.assert_allclose(model.rollout(problem.x0, result.us), result.xs, atol=1e-9)
+    assert problem.cost(result.xs, result.us) == pytest.approx(result.cost, rel=1e-12)
     assert result.cost < 0.5 * result.costs[0]
+
+
+def capped(problem, bound):
+    """The problem with its dynamics capped (CappedModel), its costs the same."""
+    running = RunningModel(CappedModel(problem.running_models[0].dynamics, bound),
+                           problem.running_models[0].cost)  # fmt: skip
+    return ShootingProblem(
+        problem.x0, [running] * problem.horizon, problem.terminal_model, problem.reference
+    )
 
 
 class CappedModel:
@@ -204,30 +242,30 @@ def test_rejected_steps_are_not_taken():
     # Steps whose rollout fails count as rejected: the search shortens the step, and if all
     # tries fail the nominal is kept unchanged.
     vi = MidpointVI(SLUNG, 0.1)
-    x0, cost, us0 = hover_problem(vi)
-    free = DDP(vi, cost, DDPSettings(max_iterations=1)).solve(x0, us0)
+    problem, us0 = hover_problem(vi)
+    free = DDP(problem, DDPSettings(max_iterations=1)).solve(us0)
     full = np.max(np.abs(free.us - us0))
-    capped = DDP(CappedModel(vi, 0.5 * full), cost, DDPSettings(max_iterations=1)).solve(x0, us0)
-    assert capped.line_search_tries[0] > 1 and 0 < capped.steps[0] < 1
-    assert capped.steps[0] == pytest.approx(0.7 ** (capped.line_search_tries[0] - 1))
-    stuck = DDP(CappedModel(vi, 0.0), cost, DDPSettings(max_iterations=3)).solve(x0, us0)
+    cut = DDP(capped(problem, 0.5 * full), DDPSettings(max_iterations=1)).solve(us0)
+    assert cut.line_search_tries[0] > 1 and 0 < cut.steps[0] < 1
+    assert cut.steps[0] == pytest.approx(0.7 ** (cut.line_search_tries[0] - 1))
+    stuck = DDP(capped(problem, 0.0), DDPSettings(max_iterations=3)).solve(us0)
     assert stuck.stop_reason == "line_search_failed"
     assert stuck.line_search_tries == [15] and stuck.steps == [0.0]
     np.testing.assert_array_equal(stuck.us, us0)
-    nominal = vi.rollout(x0, us0)
-    assert stuck.costs == [cost.total(nominal, us0)]
+    nominal = problem.rollout(us0)
+    assert stuck.costs == [problem.cost(nominal, us0)]
     np.testing.assert_array_equal(stuck.xs, nominal)
 
 
 def test_expected_decrease_stop_fires():
     vi = MidpointVI(SLUNG, 0.1)
-    x0, cost, us0 = hover_problem(vi)
-    converged = DDP(vi, cost, DDPSettings(max_iterations=30)).solve(x0, us0)
+    problem, us0 = hover_problem(vi)
+    converged = DDP(problem, DDPSettings(max_iterations=30)).solve(us0)
     assert converged.stop_reason == "expected_decrease"
     assert converged.iterations < 30
     # a loose tolerance stops earlier, before any line search
-    loose = DDP(vi, cost, DDPSettings(max_iterations=30, min_expected_decrease=1e12))
-    r = loose.solve(x0, us0)
+    loose = DDP(problem, DDPSettings(max_iterations=30, min_expected_decrease=1e12))
+    r = loose.solve(us0)
     assert r.stop_reason == "expected_decrease" and r.iterations == 1 and r.steps == []
     np.testing.assert_array_equal(r.us, us0)
 
@@ -236,14 +274,14 @@ def test_first_order_decrease_equals_the_gradient_along_the_step():
     # -D of Algorithm 2 is the directional derivative of J along dU*: check it against a
     # central difference of the true cost along the same direction.
     vi = MidpointVI(SLUNG, 0.1)
-    x0, cost, us0 = hover_problem(vi)
-    result = DDP(vi, cost, DDPSettings(max_iterations=1)).solve(x0, us0)
+    problem, us0 = hover_problem(vi)
+    result = DDP(problem, DDPSettings(max_iterations=1)).solve(us0)
     dus = (result.us - us0) / result.steps[0]
     h = 1e-4
-    fd = (
-        cost.total(vi.rollout(x0, us0 + h * dus), us0 + h * dus)
-        - cost.total(vi.rollout(x0, us0 - h * dus), us0 - h * dus)
-    ) / (2 * h)
+    up, down = us0 + h * dus, us0 - h * dus
+    fd = (problem.cost(problem.rollout(up), up) - problem.cost(problem.rollout(down), down)) / (
+        2 * h
+    )
     assert -result.expected_decrease[0] / result.steps[0] == pytest.approx(fd, rel=1e-5)
 
 
@@ -252,16 +290,18 @@ def test_first_order_decrease_equals_the_gradient_along_the_step():
 )
 def test_cost_gradient_matches_finite_differences(model):
     rng = np.random.default_rng(5)
-    x0, cost, us0 = hover_problem(model, n=12)
+    problem, us0 = hover_problem(model, n=12)
+    cost = problem.cost
     us = us0 + rng.normal(0, 20, us0.shape)
-    xs = model.rollout(x0, us) + rng.normal(0, 0.05, (13, 12))
-    d = cost.derivatives(xs, us)
-    grad_x = central_jacobian(lambda v: np.array([cost.total(v.reshape(13, 12), us)]), xs.ravel())
-    grad_u = central_jacobian(lambda v: np.array([cost.total(xs, v.reshape(12, 3))]), us.ravel())
+    xs = problem.rollout(us) + rng.normal(0, 0.05, (13, 12))
+    d = problem.cost_derivatives(xs, us)
+    grad_x = central_jacobian(lambda v: np.array([cost(v.reshape(13, 12), us)]), xs.ravel())
+    grad_u = central_jacobian(lambda v: np.array([cost(xs, v.reshape(12, 3))]), us.ravel())
     np.testing.assert_allclose(d.lx.ravel(), grad_x[0], rtol=1e-5, atol=1e-6)
     np.testing.assert_allclose(d.lu.ravel(), grad_u[0], rtol=1e-5, atol=1e-6)
     # Gauss-Newton Hessian: exact on the u block and the position block
-    np.testing.assert_allclose(d.luu[0], 2 * 0.1 * np.diag(cost.weights.control))
+    weights = problem.running_models[0].cost.weights
+    np.testing.assert_allclose(d.luu[0], 2 * 0.1 * np.diag(weights.control))
     assert np.all(np.linalg.eigvalsh(d.lxx) > -1e-9)
 
 
@@ -273,13 +313,13 @@ def test_hanging_load_at_rest_costs_nothing_beyond_the_reference():
         MidpointVI(SLUNG, 0.2, 0.4),
         EulerDiscretization(SLUNG, 0.1),
     ):
-        x0, cost, us0 = hover_problem(model, swing=0.0, kick=0.0)
-        xs = model.rollout(x0, us0)
-        assert cost.total(xs, us0) == pytest.approx(0.0, abs=1e-16)
-        d = cost.derivatives(xs, us0)
+        problem, us0 = hover_problem(model, swing=0.0, kick=0.0)
+        xs = problem.rollout(us0)
+        assert problem.cost(xs, us0) == pytest.approx(0.0, abs=1e-16)
+        d = problem.cost_derivatives(xs, us0)
         # round-off only; the dt g / 2 bias would give gradients of order 10 here
         assert np.max(np.abs(d.lx)) < 1e-9 and np.max(np.abs(d.lu)) < 1e-9
-        result = DDP(model, cost, DDPSettings()).solve(x0, us0)
+        result = DDP(problem, DDPSettings()).solve(us0)
         assert result.stop_reason == "expected_decrease" and result.iterations == 1
 
 
@@ -291,21 +331,25 @@ def test_bad_settings_and_shapes():
     with pytest.raises(ValueError, match="line_search"):
         DDPSettings(line_search="backtracking")
     vi = MidpointVI(SLUNG, 0.1)
-    x0, cost, us0 = hover_problem(vi)
+    problem, us0 = hover_problem(vi)
+    x0, q_ref, v_ref = problem.x0, problem.reference["q"], problem.reference["v"]
     with pytest.raises(ValueError, match="us_init"):
-        DDP(vi, cost, DDPSettings()).solve(x0, us0[:, :2])
+        DDP(problem, DDPSettings()).solve(us0[:, :2])
+    with pytest.raises(ValueError, match=r"us_init: expected shape \(120, 3\) \(the horizon\)"):
+        DDP(problem, DDPSettings()).solve(us0[:-1])
     with pytest.raises(ValueError, match="x0"):
-        DDP(vi, cost, DDPSettings()).solve(x0[:6], us0)
+        tracking_problem(vi, TrackingWeights.paper(), x0[:6], q_ref, v_ref, SLUNG.trim_force)
     with pytest.raises(ValueError, match=r"weights\.control: expected 3"):
-        TrackingCost(
+        tracking_problem(
             vi,
             TrackingWeights((1.0,) * 6, (1.0,) * 6, (1.0,) * 2, (1.0,) * 6),
-            cost.q_ref,
-            cost.v_ref,
+            x0,
+            q_ref,
+            v_ref,
             SLUNG.trim_force,
         )
     with pytest.raises(ValueError, match="q_ref"):
-        TrackingCost(vi, TrackingWeights.paper(), cost.q_ref[:, :5], cost.v_ref, SLUNG.trim_force)
+        tracking_problem(vi, TrackingWeights.paper(), x0, q_ref[:, :5], v_ref, SLUNG.trim_force)
     with pytest.raises(ValueError, match="units"):
         TrackingWeights.paper("furlongs")
     with pytest.raises(ValueError, match="control: weights must be > 0"):

@@ -4,6 +4,8 @@ goes through."""
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -11,7 +13,7 @@ from hypothesis import strategies as st
 
 from planners.augmented_lagrangian import ALSettings, ConstraintStack, solve_constrained
 from planners.command_constraints import CommandLimitConstraints
-from planners.cost import TrackingCost, TrackingWeights
+from planners.cost import TrackingWeights, tracking_problem
 from planners.ddp import DDP, DDPSettings
 from planners.numdiff import central_jacobian
 from planners.obstacle_constraints import FLANK_ROUNDING, LINE_FRACTIONS, ObstacleConstraints
@@ -54,8 +56,7 @@ def test_values_are_the_geometry_and_jacobians_central_differences(seed, clearan
     xs, us = _states(rng, n), np.tile(SYSTEM.trim_force, (n, 1))
     c = ObstacleConstraints(OBSTACLES, clearance, MODEL.nx, MODEL.nu)
     g = c.evaluate(xs, us)
-    assert np.all(g[0] == -1.0)
-    for k in range(1, n + 1):
+    for k in range(n + 1):
         xv, xl = xs[k, :3], xs[k, 3:6]
         points = [xv, xl, *((1 - f) * xv + f * xl for f in LINE_FRACTIONS)]
         radii = [VEHICLE_RADIUS, LOAD_RADIUS, 0.0, 0.0, 0.0]
@@ -66,8 +67,8 @@ def test_values_are_the_geometry_and_jacobians_central_differences(seed, clearan
         np.testing.assert_allclose(g[k], expected, rtol=0, atol=1e-12)
     knots, which = np.divmod(np.arange((n + 1) * c.size), c.size)
     gx, gu = c.jacobians(xs, us, None, None, knots, which)
-    assert not gu.any() and not gx[knots == 0].any()
-    for k in range(1, n + 1):
+    assert not gu.any()
+    for k in range(n + 1):
         # central differences are exact to round-off away from the distance's kinks (the
         # nearest obstacle or face changing within the step)
         def at(x, k=k):
@@ -120,17 +121,18 @@ def test_the_plan_goes_around_a_pole_the_free_plan_goes_through():
     start = SYSTEM.hanging_configuration([-8.0, 0.3, -34.0])
     goal = SYSTEM.hanging_configuration([8.0, 0.0, -34.0])
     x0 = np.concatenate(MODEL.initial_state(start, np.zeros(6), SYSTEM.trim_force))
-    cost = TrackingCost(
-        MODEL, TrackingWeights.paper(), np.tile(goal, (n + 1, 1)), np.zeros((n + 1, 6)),
-        SYSTEM.trim_force,
+    constraints = ObstacleConstraints(pole, 1.0, MODEL.nx, MODEL.nu)
+    problem = partial(
+        tracking_problem, MODEL, TrackingWeights.paper(), x0, np.tile(goal, (n + 1, 1)),
+        np.zeros((n + 1, 6)), SYSTEM.trim_force,
     )  # fmt: skip
     us0 = np.tile(SYSTEM.trim_force, (n, 1))
     settings_ = DDPSettings(max_iterations=30)
-    free = DDP(MODEL, cost, settings_).solve(x0, us0)
-    constraints = ObstacleConstraints(pole, 1.0, MODEL.nx, MODEL.nu)
+    free = DDP(problem(), settings_).solve(us0)
     assert constraints.evaluate(free.xs, free.us).max() > 1.0  # the free plan hits the pole
+    # knots 1 .. N keep the clearance (knot 0 is the given state)
     result = solve_constrained(
-        MODEL, cost, constraints, x0, us0, settings_, ALSettings(max_outer=10)
+        problem((None, constraints, constraints)), us0, settings_, ALSettings(max_outer=10)
     )
     assert result.feasible and result.violation <= 1e-3  # 1 mm of the 1 m clearance
     xs = result.ddp.xs
