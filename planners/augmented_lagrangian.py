@@ -78,19 +78,27 @@ class PenalizedProblem:
         self.rollout = problem.rollout
         self.rollout_feedback = problem.rollout_feedback
         self.linearize = problem.linearize
+        self._last: tuple | None = None
 
     def _phi(self, g: np.ndarray) -> float:
         lam, rho = self.multipliers, self.penalty
         nu = np.maximum(0.0, lam + rho * g)
         return float(np.sum(nu * nu - lam * lam) / (2.0 * rho))
 
+    def constraints(self, xs, us) -> np.ndarray:
+        """The problem's g (N+1, m), kept for the last trajectory asked about: the DDP expands
+        the cost around the trajectory its line search accepted, the same arrays."""
+        if self._last is None or self._last[0] is not xs or self._last[1] is not us:
+            self._last = (xs, us, self.problem.constraints(xs, us))
+        return self._last[2]
+
     def cost(self, xs, us) -> float:
-        return float(self.problem.cost(xs, us)) + self._phi(self.problem.constraints(xs, us))
+        return float(self.problem.cost(xs, us)) + self._phi(self.constraints(xs, us))
 
     def cost_derivatives(self, xs, us, As, Bs) -> CostDerivatives:
         d = self.problem.cost_derivatives(xs, us)
         rho = self.penalty
-        nu = np.maximum(0.0, self.multipliers + rho * self.problem.constraints(xs, us))
+        nu = np.maximum(0.0, self.multipliers + rho * self.constraints(xs, us))
         knots, which = np.nonzero(nu)
         if knots.size == 0:  # nothing active: the cost's own expansion, unchanged
             return d
@@ -133,13 +141,21 @@ class ConstraintStack:
 
 def stack_knot_sets(*triples):
     """(knot 0's, knots 1 .. N-1's, knot N's) constraints from several such triples (None: a
-    set a knot has not), each position stacked: a ConstraintStack, one set, or None."""
-    out = []
+    set a knot has not), each position stacked: a ConstraintStack, one set, or None; positions
+    with the same sets get the same object (a problem evaluates them in one window)."""
+    out, made = [], {}
     for sets in zip(*triples, strict=True):
-        present = [s for s in sets if s is not None]
-        out.append(
-            None if not present else present[0] if len(present) == 1 else ConstraintStack(*present)
-        )
+        present = tuple(s for s in sets if s is not None)
+        key = tuple(map(id, present))
+        if key not in made:
+            made[key] = (
+                None
+                if not present
+                else present[0]
+                if len(present) == 1
+                else ConstraintStack(*present)
+            )
+        out.append(made[key])
     return tuple(out)
 
 
@@ -187,7 +203,7 @@ def solve_constrained(
         penalized = PenalizedProblem(problem, lam, rho)
         result = DDP(penalized, ddp_settings, control_bounds).solve(us, xs)
         xs, us = result.xs, result.us
-        g = problem.constraints(xs, us)
+        g = penalized.constraints(xs, us)
         lam = np.maximum(0.0, lam + rho * g)
         violation = max(0.0, float(g.max()))
         if violation <= settings.tolerance or not result.success or outer == settings.max_outer:

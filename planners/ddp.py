@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Literal, Protocol, runtime_checkable
+from typing import Literal, Protocol
 
 import numpy as np
 from numba import njit
@@ -91,7 +91,6 @@ class DDPSettings:
             )
 
 
-@runtime_checkable
 class Problem(Protocol):
     """What the solver needs of a problem (checked when a DDP is made). The closed-loop line
     search also calls `rollout_feedback(xs_ref, us_ref, k, K) -> (xs, us)`."""

@@ -14,8 +14,8 @@ evaluates each part over the longest runs of consecutive knots that share it: on
 cost call and one constraint call for a horizon whose knots are alike, as a trajectory-wide
 solver would make.
 
-The protocols below are what `ShootingProblem` checks when it is built (`isinstance`, the
-members named in the error):
+The protocols below are what `ShootingProblem` checks when it is built (`check_protocol`: the
+members, named in the error):
 
 - `Dynamics`: `nx`, `nu`, `rollout(x0, us) -> xs` and `linearize_trajectory(xs, us) -> (As,
   Bs)` over a run of knots (planners.discretization.Discretization is one); the closed-loop line
@@ -37,7 +37,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Protocol
 
 import numpy as np
 
@@ -60,7 +60,6 @@ class CostDerivatives:
     lux: np.ndarray
 
 
-@runtime_checkable
 class Dynamics(Protocol):
     nx: int
     nu: int
@@ -72,7 +71,6 @@ class Dynamics(Protocol):
     ) -> tuple[np.ndarray, np.ndarray]: ...
 
 
-@runtime_checkable
 class RunningCost(Protocol):
     def value(self, xs: np.ndarray, us: np.ndarray, reference: Mapping) -> float: ...
 
@@ -81,14 +79,12 @@ class RunningCost(Protocol):
     ) -> CostDerivatives: ...
 
 
-@runtime_checkable
 class TerminalCost(Protocol):
     def value(self, x: np.ndarray, reference: Mapping) -> float: ...
 
     def derivatives(self, x: np.ndarray, reference: Mapping) -> tuple[np.ndarray, np.ndarray]: ...
 
 
-@runtime_checkable
 class Constraints(Protocol):
     names: tuple[str, ...]
     units: tuple[str, ...]
@@ -115,15 +111,22 @@ class TerminalModel:
     constraints: Constraints | None = None
 
 
+_MEMBERS: dict[type, tuple[str, ...]] = {}
+
+
 def check_protocol(name: str, value, protocol) -> None:
-    """ValueError naming `name` and the members of `protocol` that `value` lacks."""
-    if not isinstance(value, protocol):
-        members = {n for n in vars(protocol) if not n.startswith("_")}
-        members |= set(getattr(protocol, "__annotations__", {}))  # the data members
-        missing = [name for name in members if not hasattr(value, name)]
+    """ValueError naming `name` and the members of `protocol` that `value` lacks (what
+    `isinstance` checks of a runtime protocol, without its cost on every problem built)."""
+    members = _MEMBERS.get(protocol)
+    if members is None:
+        methods = {n for n in vars(protocol) if not n.startswith("_")}
+        data = set(getattr(protocol, "__annotations__", {}))
+        members = _MEMBERS[protocol] = tuple(sorted(methods | data))
+    missing = [m for m in members if not hasattr(value, m)]
+    if missing:
         raise ValueError(
             f"{name}: a {type(value).__name__} is not a {protocol.__name__} "
-            f"({protocol.__module__}); it lacks {', '.join(sorted(missing))}"
+            f"({protocol.__module__}); it lacks {', '.join(missing)}"
         )
 
 
@@ -134,6 +137,19 @@ def _runs(items: Sequence) -> list[tuple[int, int, object]]:
         if k == len(items) or items[k] is not items[start]:
             runs.append((start, k, items[start]))
             start = k
+    return runs
+
+
+def _part_runs(model_runs, part: str) -> list[tuple[int, int, object]]:
+    """The runs of one part (dynamics, cost, constraints) of the models' runs, merged where
+    consecutive models share it."""
+    runs: list[tuple[int, int, object]] = []
+    for a, b, model in model_runs:
+        item = getattr(model, part)
+        if runs and runs[-1][2] is item:
+            runs[-1] = (runs[-1][0], b, item)
+        else:
+            runs.append((a, b, item))
     return runs
 
 
@@ -161,7 +177,8 @@ class ShootingProblem:
         models = list(running_models)
         if not models:
             raise ValueError("running_models: expected at least one (N >= 1), got none")
-        for k, m in enumerate(models):
+        model_runs = _runs(models)
+        for k, _, m in model_runs:
             if not isinstance(m, RunningModel):
                 raise ValueError(
                     f"running_models[{k}]: expected a RunningModel, got {type(m).__name__}"
@@ -172,8 +189,8 @@ class ShootingProblem:
             )
         self.running_models, self.terminal_model = tuple(models), terminal_model
         self.horizon = n = len(models)
-        self._dynamics = _runs([m.dynamics for m in models])
-        self._costs = _runs([m.cost for m in models])
+        self._dynamics = _part_runs(model_runs, "dynamics")
+        self._costs = _part_runs(model_runs, "cost")
         for start, _, dynamics in self._dynamics:
             check_protocol(f"running_models[{start}].dynamics", dynamics, Dynamics)
         for start, _, cost in self._costs:
@@ -200,7 +217,7 @@ class ShootingProblem:
         self._terminal_reference = {
             k: v[n] for k, v in self.reference.items() if v.shape[0] == n + 1
         }
-        self._setup_constraints(models, terminal_model)
+        self._setup_constraints(model_runs, terminal_model)
 
     # -- dynamics ---------------------------------------------------------------------------
 
@@ -275,13 +292,17 @@ class ShootingProblem:
 
     # -- constraints ------------------------------------------------------------------------
 
-    def _setup_constraints(self, models, terminal_model) -> None:
+    def _setup_constraints(self, model_runs, terminal_model) -> None:
         """The columns (the names of the set with the most entries first, then any other
-        set's new names, in knot order) and, per run of a set, its columns in them."""
+        set's new names, in knot order) and, per run of a set, its columns in them. A
+        terminal set that is the last running models' is evaluated with them, in one window."""
         n = self.horizon
-        runs = [r for r in _runs([m.constraints for m in models]) if r[2] is not None]
+        runs = [r for r in _part_runs(model_runs, "constraints") if r[2] is not None]
         if terminal_model.constraints is not None:
-            runs.append((n, n + 1, terminal_model.constraints))
+            if runs and runs[-1][1] == n and runs[-1][2] is terminal_model.constraints:
+                runs[-1] = (runs[-1][0], n + 1, terminal_model.constraints)  # one window
+            else:
+                runs.append((n, n + 1, terminal_model.constraints))
         sets = []
         for a, _, s in runs:
             owner = f"running_models[{a}]" if a < n else "terminal_model"
