@@ -11,8 +11,8 @@ the command limits (slung_env.sim.command_limits) when, at every knot, in units 
     a_k = (v_{k+1} - v_k) / dt,  v_k = the model's velocity map of x_k (its vehicle part)
 
 A set evaluates a window of knots (planners.problem's `Constraints`); `entries` picks the
-ones a model has, so a problem gives knot 0 the accelerations, knots 1 .. N-1 all three and
-knot N the speed (`command_limit_sets`). A window's last knot has no next one: its
+ones a model has, so a problem gives knot 0 the accelerations and knots 1 .. N all three, of
+which knot N has the speed only (`command_limit_sets`). A window's last knot has no next one: its
 accelerations are -1, never active. The acceleration couples knots k and k+1; through the
 dynamics x_{k+1} = f(x_k, u_k) its Jacobians are da_k/dx_k = (J_{k+1} A_k - J_k) / dt and
 da_k/du_k = J_{k+1} B_k / dt, with J the velocity map's Jacobian and A_k, B_k the model's
@@ -126,11 +126,10 @@ def _limit_values(vs, dt, limits, g):
 def command_limit_sets(
     model, speed, horizontal_acceleration, vertical_acceleration, velocity_input
 ):
-    """(knot 0's, knots 1 .. N-1's, knot N's) sets: the accelerations, all three, the speed
-    (arguments as CommandLimitConstraints)."""
+    """(knot 0's, knots 1 .. N-1's, knot N's) sets (arguments as CommandLimitConstraints): the
+    accelerations; all three; the same set as knots 1 .. N-1's, whose accelerations at the last
+    knot are -1 (no next knot), so that knot has the speed only, in one window with the others.
+    """
     limits = (model, speed, horizontal_acceleration, vertical_acceleration, velocity_input)
-    return (
-        CommandLimitConstraints(*limits, entries=CONSTRAINT_NAMES[1:]),
-        CommandLimitConstraints(*limits),
-        CommandLimitConstraints(*limits, entries=CONSTRAINT_NAMES[:1]),
-    )
+    every = CommandLimitConstraints(*limits)
+    return CommandLimitConstraints(*limits, entries=CONSTRAINT_NAMES[1:]), every, every

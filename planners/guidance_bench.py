@@ -5,11 +5,15 @@ trim, side by side in one process (`planners.integrator_bench.measure`): VI-DDP 
 (up to 5 DDP iterations with the Armijo search, or the paper's stop rule), VI-DDP inside the
 command limits (planners.augmented_lagrangian: the default limits, which this plan does not
 reach, tight ones that bind, and the default limits with a pole in the load's way, cold and
-in the next cycle, warm started as the guidance does),
-crocoddyl's FDDP on
-the equivalent problem (the optional `bench` extra), and acados (the optional `acados` extra):
-one SQP real-time iteration and a converged SQP, with RK4 and with the VI as discrete
-dynamics. Each row gives its plan's eq. 67 cost, so that time is read beside what it buys.
+in the next cycle, warm started as the guidance does), crocoddyl's FDDP on the equivalent
+problem (the optional `bench` extra), and acados (the optional `acados` extra): one SQP
+real-time iteration and a converged SQP, with RK4 and with the VI as discrete dynamics. Each
+row gives its plan's eq. 67 cost, so that time is read beside what it buys.
+
+A cold start is a planner's worst case; what flying costs is the flown rows: VI-DDP through
+the slalom's first FLOWN_SECONDS on the guidance model (planners.model_loop, true state),
+the median of its cycles (every `act`), beside the same flight with the poles removed, flights
+interleaved; their cost is eq. 67's on the flown trajectory.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from __future__ import annotations
 from functools import partial
 
 import numpy as np
+from tqdm import tqdm
 
 from planners.augmented_lagrangian import ALSettings, solve_constrained, stack_knot_sets
 from planners.command_constraints import command_limit_sets
@@ -34,6 +39,8 @@ from slung_env.sim.command_limits import DEFAULT_COMMAND_LIMITS
 from slung_env.units import FT
 
 HORIZON_KNOTS = 120  # N, the paper's 12 s horizon at dt = 0.1 s (Sec. 6.1)
+FLOWN_SECONDS = 25.0  # [s] the slalom's hover and its run past the three poles (to 24.7 s)
+FLOWN_CASE = f"slalom flown, {FLOWN_SECONDS:g} s, median cycle"
 GUIDANCE_DT = 0.1  # [s], Sec. 6.1
 # [m/s, m/s^2, m/s^2] the planners' command limits (Task.command_limits with the margins):
 # the kicked load's plan stays inside them, so their row is the constraints' overhead ...
@@ -194,6 +201,32 @@ def _cost_on_the_vi(us: np.ndarray) -> float:
     return problem.cost(problem.rollout(us), us)
 
 
+def _flown_rows(repeats: int, progress: bool) -> tuple[list[BenchRow], dict]:
+    """The flown rows (module docstring): (rows, their costs as guidance_benchmark's)."""
+    from planners.guidance import VIDDPGuidance
+    from planners.model_loop import closed_loop_cost, run_on_model
+    from slung_env.maneuvers import make_maneuver
+
+    flights = (("VI-DDP", make_maneuver("slalom")), ("VI-DDP, poles removed",
+               make_maneuver("slalom", poles=())))  # fmt: skip
+    cycles: dict[str, list[np.ndarray]] = {name: [] for name, _ in flights}
+    costs = {}
+    trim = SlungLoadPointMass().trim_force
+    for _ in tqdm(range(max(1, repeats // 5)), desc="flown", disable=not progress):
+        for name, maneuver in flights:
+            trace = run_on_model(VIDDPGuidance(), maneuver, duration=FLOWN_SECONDS)
+            cycles[name].append(trace.compute_time)
+            costs[FLOWN_CASE, name] = (
+                closed_loop_cost(trace, TrackingWeights.paper(), trim),
+                float("nan"),
+            )
+    rows = [
+        BenchRow(FLOWN_CASE, name, 1, float(np.median(np.concatenate(cycles[name]))))
+        for name, _ in flights
+    ]
+    return rows, costs
+
+
 def guidance_benchmark(
     repeats: int = REPEATS, progress: bool = True
 ) -> tuple[list[BenchRow], dict[tuple[str, str], float]]:
@@ -202,7 +235,8 @@ def guidance_benchmark(
     a next-cycle row; every call starts from the same state, so every call's are the same)."""
     cases = _guidance_cases(True) + _guidance_cases(False)
     rows = measure(cases, repeats, min_time=0.0, progress=progress)
-    costs = {}
+    flown, costs = _flown_rows(repeats, progress)
+    rows += flown
     for case, model, _, fn in cases:
         own, us = fn()
         # a next-cycle row starts elsewhere: its controls flown from the benchmark's start
@@ -228,6 +262,9 @@ def guidance_table(quick: bool = False, progress: bool = True) -> BenchmarkTable
     def ratio(r: BenchRow, base: dict[str, float]) -> str:
         return f"{r.seconds_per_call / base[r.case]:.2f}" if r.case in base else "-"
 
+    def number(value: float, digits: str) -> str:
+        return "-" if np.isnan(value) else format(value, digits)
+
     cells = [
         (
             r.case,
@@ -236,13 +273,18 @@ def guidance_table(quick: bool = False, progress: bool = True) -> BenchmarkTable
             f"{100 * r.seconds_per_call / GUIDANCE_DT:.2f}%",
             ratio(r, ours),
             ratio(r, croc),
-            f"{costs[r.case, r.model][0]:,.1f}",
-            f"{costs[r.case, r.model][1]:,.1f}",
-            f"{costs[r.case, r.model][1] / vi_cost[r.case]:.3f}" if r.case in vi_cost else "-",
+            number(costs[r.case, r.model][0], ",.1f"),
+            number(costs[r.case, r.model][1], ",.1f"),
+            number(costs[r.case, r.model][1] / vi_cost[r.case], ".3f")
+            if r.case in vi_cost
+            else "-",
         )
         for r in rows
     ]
-    notes = f"Median of {repeats} repeats, cases interleaved."
+    notes = (
+        f"Median of {repeats} repeats, cases interleaved; the flown rows: median of every cycle "
+        f"of {max(1, repeats // 5)} flights each, interleaved, their cost eq. 67 of the flight."
+    )
     if not croc:
         notes += " crocoddyl not installed (pip install -e '.[bench]'): its rows are missing."
     if not any(r.model.startswith("acados") for r in rows):
