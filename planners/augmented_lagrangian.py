@@ -8,9 +8,11 @@ lambda >= 0 and a penalty rho > 0, the DDP minimizes the cost plus, per entry,
 (the Powell-Hestenes-Rockafellar form; Nocedal and Wright, Sec. 17.4; ALTRO, Howell et al.
 2019, uses the same outer loop). Its gradient is nu grad g with nu = max(0, lambda + rho g), its
 Gauss-Newton Hessian rho grad g grad g' where nu > 0. After each DDP solve the multipliers take
-lambda <- max(0, lambda + rho g) and, while the largest violation is above `tolerance`, the
-next solve starts from them; the penalty grows by `penalty_factor` when a solve has not cut
-the violation to `progress` of the previous one; up to `max_outer` solves.
+lambda <- max(0, lambda + rho g) and, while a violation is above its tolerance, the next solve
+starts from them; the penalty grows by `penalty_factor` when a solve has not cut the violation
+to `progress` of the previous one; up to `max_outer` solves. The tolerance is `tolerance` on
+the first `near_knots` knots and `far_tolerance` beyond: a receding horizon flies the near
+knots and plans the far ones again every cycle (the guidance holds its first 2 s to 1 mm).
 
 Inactive constraints (g < 0, lambda = 0) add exact zeros: a plan that never reaches its
 limits is bit-identical to the unconstrained one. A receding-horizon planner carries the
@@ -48,11 +50,25 @@ class ALSettings:
     # (1e8 flew 264 cut commands on the slalom, 1e5 none)
     penalty_max: float = 1e5
     tolerance: float = 1e-3  # largest violation [-] accepted as feasible (relative to a limit)
+    near_knots: int | None = None  # knots 0 .. near_knots-1 held to `tolerance` (None: all)
+    # [-] the rest's: re-planned every cycle before they are flown (planners.guidance)
+    far_tolerance: float = 3e-2
 
     def __post_init__(self) -> None:
         if not (isinstance(self.max_outer, int | np.integer) and self.max_outer >= 1):
             raise ValueError(f"max_outer: must be an integer >= 1, got {self.max_outer!r}")
-        for name, low in (("penalty_initial", 0.0), ("penalty_factor", 1.0), ("tolerance", 0.0)):
+        if self.near_knots is not None and not (
+            isinstance(self.near_knots, int | np.integer) and self.near_knots >= 1
+        ):
+            raise ValueError(
+                f"near_knots: must be None or an integer >= 1, got {self.near_knots!r}"
+            )
+        for name, low in (
+            ("penalty_initial", 0.0),
+            ("penalty_factor", 1.0),
+            ("tolerance", 0.0),
+            ("far_tolerance", 0.0),
+        ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > low):
                 raise ValueError(f"{name}: must be a finite number > {low:g}, got {value!r}")
@@ -163,7 +179,8 @@ def stack_knot_sets(*triples):
 class ALResult:
     """One constrained solve: the last DDP result (its costs include the penalty terms), the
     plan's own cost, the multipliers (N+1, m) to start the next solve from, the last penalty,
-    the largest violation [-] and which constraint and knot it is at."""
+    the violation [-] largest against its tolerance (0 if none) and which constraint and knot
+    it is at, and whether every violation is within its tolerance."""
 
     ddp: DDPResult
     cost: float
@@ -197,6 +214,9 @@ def solve_constrained(
     rho = settings.penalty_initial if penalty is None else float(penalty)
     if not (np.isfinite(rho) and rho > 0):
         raise ValueError(f"penalty: must be a finite number > 0, got {penalty!r}")
+    tolerance = np.full((n + 1, 1), settings.tolerance)
+    if settings.near_knots is not None:
+        tolerance[settings.near_knots :] = settings.far_tolerance
     us, xs, outer, previous = us_init, None, 0, np.inf
     while True:
         outer += 1
@@ -205,20 +225,20 @@ def solve_constrained(
         xs, us = result.xs, result.us
         g = penalized.constraints(xs, us)
         lam = np.maximum(0.0, lam + rho * g)
-        violation = max(0.0, float(g.max()))
-        if violation <= settings.tolerance or not result.success or outer == settings.max_outer:
+        excess = max(0.0, float((g / tolerance).max()))  # the worst violation / its tolerance
+        if excess <= 1.0 or not result.success or outer == settings.max_outer:
             break
-        if violation > settings.progress * previous:  # the multipliers alone are too slow
+        if excess > settings.progress * previous:  # the multipliers alone are too slow
             rho = min(rho * settings.penalty_factor, settings.penalty_max)
-        previous = violation
-    worst = np.unravel_index(int(np.argmax(g)), g.shape)
+        previous = excess
+    worst = np.unravel_index(int(np.argmax(g / tolerance)), g.shape)
     return ALResult(
         ddp=result,
         cost=float(problem.cost(xs, us)),
         multipliers=lam,
         penalty=rho,
-        violation=violation,
+        violation=max(0.0, float(g[worst])),
         worst=(int(worst[0]), int(worst[1])),
         outer_iterations=outer,
-        feasible=violation <= settings.tolerance,
+        feasible=excess <= 1.0,
     )

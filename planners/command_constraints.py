@@ -37,7 +37,8 @@ class CommandLimitConstraints:
     model : Discretization
         Supplies dt [s], nx, nu and `velocity_trajectory`.
     speed, horizontal_acceleration, vertical_acceleration : float, > 0
-        The limits [m/s, m/s^2, m/s^2].
+        The limits [m/s, m/s^2, m/s^2]; speed may be (K+1,), one for each row of the window
+        the set is evaluated on (`reachable_speed_limits`).
     velocity_input : (nu,)
         The input the velocity map is evaluated with, as the cost's (the trim force) [N].
     entries : the names of the constraints this set has, a subset of CONSTRAINT_NAMES
@@ -60,20 +61,33 @@ class CommandLimitConstraints:
         self.units = ("of the squared limit",) * len(self.names)
         self.size = len(self.names)
         self.model = model
+        speeds = np.atleast_1d(np.asarray(speed, dtype=np.float64))
+        if speeds.ndim != 1 or not np.all(np.isfinite(speeds) & (speeds > 0)):
+            raise ValueError(f"speed: must be a finite number > 0 or (K+1,) of them, got {speed!r}")
+        self.speeds = speeds
         self.limits = np.array(
             [
-                positive("speed", speed),
+                speeds.min(),
                 positive("horizontal_acceleration", horizontal_acceleration),
                 positive("vertical_acceleration", vertical_acceleration),
             ]
         )
         self.velocity_input = np.asarray(velocity_input, dtype=np.float64)
 
+    def _speeds_squared(self, rows: int) -> np.ndarray:
+        if self.speeds.size == 1:
+            return np.full(rows, self.speeds[0] ** 2)
+        if self.speeds.size != rows:
+            raise ValueError(
+                f"speed: {self.speeds.size} limits for a window of {rows} knots (one a row)"
+            )
+        return self.speeds**2
+
     def evaluate(self, xs, us) -> np.ndarray:
         """g : (K+1, m) of the window xs : (K+1, nx), us : (K, nu)."""
         vs, _ = self.model.velocity_trajectory(xs, self.velocity_input, jacobian=False)
         g = np.empty((vs.shape[0], len(CONSTRAINT_NAMES)))
-        _limit_values(vs, self.model.dt, self.limits, g)
+        _limit_values(vs, self.model.dt, self._speeds_squared(vs.shape[0]), self.limits, g)
         return g if self.size == len(CONSTRAINT_NAMES) else g[:, self._columns]
 
     def jacobians(self, xs, us, As, Bs, knots, which) -> tuple[np.ndarray, np.ndarray]:
@@ -83,13 +97,13 @@ class CommandLimitConstraints:
         which = self._columns[which]
         vs, J = self.model.velocity_trajectory(xs, self.velocity_input, jacobian=True)
         v, Jv, dt = vs[:, :3], J[:, :3, :], self.model.dt
-        s2, h2, z2 = self.limits**2
+        s2, (h2, z2) = self._speeds_squared(vs.shape[0]), self.limits[1:] ** 2
         gx = np.zeros((len(knots), Jv.shape[2]))
         gu = np.zeros((len(knots), Bs.shape[2]))
         n = Bs.shape[0]
         speed = which == 0
         k = knots[speed]
-        gx[speed] = 2.0 * np.einsum("pi,pia->pa", v[k], Jv[k]) / s2
+        gx[speed] = 2.0 * np.einsum("pi,pia->pa", v[k], Jv[k]) / s2[k, None]
         acc = (which != 0) & (knots < n)  # the window's last knot has no acceleration
         k = knots[acc]
         a = (v[k + 1] - v[k]) / dt  # (P, 3)
@@ -107,14 +121,15 @@ class CommandLimitConstraints:
 
 
 @njit(cache=True)
-def _limit_values(vs, dt, limits, g):
-    """g (K+1, 3) of the module docstring from the velocities vs (K+1, nq) [m/s]."""
+def _limit_values(vs, dt, s2, limits, g):
+    """g (K+1, 3) of the module docstring from the velocities vs (K+1, nq) [m/s], with the
+    squared speed limit s2 (K+1,) of each row."""
     n = vs.shape[0] - 1
-    s2, h2, z2 = limits[0] ** 2, limits[1] ** 2, limits[2] ** 2
+    h2, z2 = limits[1] ** 2, limits[2] ** 2
     g[n, 1] = -1.0
     g[n, 2] = -1.0
     for k in range(n + 1):
-        g[k, 0] = (vs[k, 0] ** 2 + vs[k, 1] ** 2 + vs[k, 2] ** 2) / s2 - 1.0
+        g[k, 0] = (vs[k, 0] ** 2 + vs[k, 1] ** 2 + vs[k, 2] ** 2) / s2[k] - 1.0
         if k < n:
             ax = (vs[k + 1, 0] - vs[k, 0]) / dt
             ay = (vs[k + 1, 1] - vs[k, 1]) / dt
@@ -123,13 +138,30 @@ def _limit_values(vs, dt, limits, g):
             g[k, 2] = az * az / z2 - 1.0
 
 
+def reachable_speed_limits(speed, horizontal_acceleration, vertical_acceleration, dt, v0, n):
+    """(n,) speed limits [m/s] of knots 1 .. n from a measured speed v0 [m/s]: the limit, or
+    what the vehicle can slow to by then at the smaller acceleration limit, max(s, v0 - k dt a),
+    if it flies faster (its flight controller overshoots a commanded speed). Without this the
+    speed at knot 1 and the acceleration at knot 0 cannot both hold, and the violation the
+    least-violating plan keeps may land on the command's acceleration, which the flight
+    controller cuts."""
+    slowest = min(horizontal_acceleration, vertical_acceleration)
+    return np.maximum(speed, v0 - dt * slowest * np.arange(1, n + 1))
+
+
 def command_limit_sets(
-    model, speed, horizontal_acceleration, vertical_acceleration, velocity_input
+    model, speed, horizontal_acceleration, vertical_acceleration, velocity_input, v0=None, n=None
 ):
     """(knot 0's, knots 1 .. N-1's, knot N's) sets (arguments as CommandLimitConstraints): the
     accelerations; all three; the same set as knots 1 .. N-1's, whose accelerations at the last
     knot are -1 (no next knot), so that knot has the speed only, in one window with the others.
+    With the measured speed v0 [m/s] and the horizon n, the speed limits of knots 1 .. n are
+    `reachable_speed_limits`.
     """
-    limits = (model, speed, horizontal_acceleration, vertical_acceleration, velocity_input)
-    every = CommandLimitConstraints(*limits)
-    return CommandLimitConstraints(*limits, entries=CONSTRAINT_NAMES[1:]), every, every
+    accelerations = (horizontal_acceleration, vertical_acceleration)
+    first = CommandLimitConstraints(model, speed, *accelerations, velocity_input,
+                                    entries=CONSTRAINT_NAMES[1:])  # fmt: skip
+    if v0 is not None:
+        speed = reachable_speed_limits(speed, *accelerations, model.dt, v0, n)
+    every = CommandLimitConstraints(model, speed, *accelerations, velocity_input)
+    return first, every, every

@@ -92,6 +92,11 @@ LIMIT_MARGIN = 0.99
 # to 2.2 %: 5.06 m/s flown after a 4.95 m/s plan on waypoint_ridge), and the command's speed is
 # the measured one (knot 0), so the plan keeps 5 % clear
 SPEED_MARGIN = 0.95
+# [s] the part of a plan held to the outer loop's 1e-3 (1 mm for an obstacle); beyond, 3e-2: a
+# knot 2 s ahead is planned again 20 times before it is flown. On the slalom (guidance model,
+# true state) one outer solve then suffices in 166 of 250 cycles, against 43 with the whole
+# horizon held to 1e-3, for 0.5 % more eq. 67 cost and the same 1.000 m flown clearance
+HELD_AHEAD = 2.0
 
 
 def planned_limits(limits: CommandLimits) -> np.ndarray:
@@ -406,7 +411,9 @@ class DDPGuidance(RecedingHorizonGuidance):
         vertical acceleration of every knot the command is taken from
         (planners.command_constraints), by the augmented Lagrangian around the DDP
         (planners.augmented_lagrangian). Its multipliers carry from cycle to cycle; its
-        penalty starts afresh each cycle (a large one carried on conditions Q_uu badly). A
+        penalty starts afresh each cycle (carried, the large one conditions Q_uu badly: 14
+        commands cut on two training seeds of the slalom). The first `HELD_AHEAD` seconds of
+        the plan are held to the outer loop's tolerance, the rest to its `far_tolerance`. A
         plan that never reaches a limit is the unconstrained plan, bit for bit. A plan left
         above a limit (they cannot all hold, e.g. the vehicle already flies faster) is
         flown, the least violating found, with `diagnostics["plan_limits_ok"]` False and the
@@ -414,7 +421,8 @@ class DDPGuidance(RecedingHorizonGuidance):
         unconstrained DDP, the environment cutting what exceeds the limits. The task's
         obstacles are constraints too, whatever this flag (planners.obstacle_constraints).
     limits : ALSettings
-        The outer loop's settings (planners.augmented_lagrangian).
+        The outer loop's settings (planners.augmented_lagrangian); default ALSettings with
+        `near_knots` the knots of the first `HELD_AHEAD` seconds.
     """
 
     solve_errors = (IntegrationError, FloatingPointError)
@@ -445,7 +453,9 @@ class DDPGuidance(RecedingHorizonGuidance):
         if not isinstance(command_limits, bool | np.bool_):
             raise ValueError(f"command_limits: must be a bool, got {type(command_limits).__name__}")
         self.command_limits = bool(command_limits)
-        self.limit_settings = limits if limits is not None else ALSettings()
+        self.limit_settings = (
+            limits if limits is not None else ALSettings(near_knots=round(HELD_AHEAD / self.dt))
+        )
         self.model: Discretization | None = None
         self.last_result: DDPResult | None = None
 
@@ -467,12 +477,14 @@ class DDPGuidance(RecedingHorizonGuidance):
             return MidpointVI(self.system, self.dt, self.alpha)
         return EulerDiscretization(self.system, self.dt)
 
-    def _constraints(self, model: Discretization, trim: np.ndarray) -> tuple | None:
+    def _constraints(self, model: Discretization, trim: np.ndarray, v: np.ndarray) -> tuple | None:
         """The plan's constraints, (knot 0's, knots 1 .. N-1's, knot N's): the command limits
-        (if asked) and the task's obstacles (not at knot 0: it is the measured state)."""
+        (if asked; the speed's reachable from the measured velocity v (6,) [m/s]) and the task's
+        obstacles (not at knot 0: it is the measured state)."""
         triples = []
         if self.command_limits:
-            triples.append(command_limit_sets(model, *self._limits, trim))
+            speed = float(np.linalg.norm(v[:3]))  # the measured one: the command's
+            triples.append(command_limit_sets(model, *self._limits, trim, speed, self.knots))
         if self._obstacles is not None:
             triples.append((None, self._obstacles, self._obstacles))
         return stack_knot_sets(*triples) if triples else None
@@ -488,7 +500,7 @@ class DDPGuidance(RecedingHorizonGuidance):
         )
         x0 = np.concatenate(model.initial_state(q, v, us_init[0]))
         q_ref, v_ref = self.references(t)
-        constraints = self._constraints(model, trim)
+        constraints = self._constraints(model, trim, v)
         problem = tracking_problem(model, self.weights, x0, q_ref, v_ref, trim, constraints)
         diagnostics: dict[str, Any] = {}
         multipliers = None
@@ -503,17 +515,23 @@ class DDPGuidance(RecedingHorizonGuidance):
             result, plan_cost = constrained.ddp, constrained.cost
             multipliers = constrained.multipliers
             knot, which = constrained.worst
+            near = self.limit_settings.near_knots
+            where = f"at knot {knot}" + (
+                ""
+                if near is None or knot < near
+                else f" (held to {self.limit_settings.far_tolerance:g})"
+            )
             if constrained.feasible:
                 message = ""
             elif problem.constraint_units[which] == "m":
                 message = (
                     f"{problem.constraint_names[which]} short by {constrained.violation:.3g} m "
-                    f"at knot {knot}"
+                    f"{where}"
                 )
             else:
                 message = (
                     f"{problem.constraint_names[which]} above its limit by "
-                    f"{100 * constrained.violation:.2g} % (of the squared limit) at knot {knot}"
+                    f"{100 * constrained.violation:.2g} % (of the squared limit) {where}"
                 )
             diagnostics.update(
                 plan_limits_ok=constrained.feasible,

@@ -2,7 +2,8 @@
 
 At every knot of its window (a problem gives them to knots 1 .. N: x_0 is the measured state)
 five points of the model keep the task's
-clearance c [m] plus their radius r_j: the vehicle point (r = VEHICLE_RADIUS), the load
+clearance c [m] plus their radius r_j: the vehicle point (r = VEHICLE_RADIUS plus
+VEHICLE_ALLOWANCE, for what the plan does not model of where the vehicle flies), the load
 (r = LOAD_RADIUS) and three points of the line at 1/4, 1/2 and 3/4 of the way from the hook
 (r = 0). Each constraint is in metres, <= 0 when held, the larger of
 
@@ -47,6 +48,12 @@ OBSTACLE_CONSTRAINT_NAMES = (
     *(f"line clearance at {f:g}" for f in LINE_FRACTIONS),
 )
 FLANK_ROUNDING = 0.25  # eps [m]: the wall profile's rounded edge (module docstring)
+# [m] added to the vehicle point's radius: 3 sigma of the navigation's horizontal position
+# error (0.1 m an axis, a 30 s Gauss-Markov process: constant over a pole's pass) plus the
+# flight controller's 0.11 m shortfall while braking at a pole (true state), over the 0.9 m
+# of world clearance each planned metre buys; tuned on training seeds 0-5 of the slalom
+# (world minimum 0.63-0.97 m without, 1.11-1.38 m with it, camera sensing)
+VEHICLE_ALLOWANCE = 0.45
 
 
 class ObstacleConstraints:
@@ -67,7 +74,8 @@ class ObstacleConstraints:
         self._poles = np.ascontiguousarray(table[poles]).reshape(-1, 6)
         # (K, 6): start (2), end (2), half thickness, height [m] (the table's row)
         self._walls = np.ascontiguousarray(table[~poles]).reshape(-1, 6)
-        self.margin = np.array([VEHICLE_RADIUS, LOAD_RADIUS, 0.0, 0.0, 0.0]) + clearance
+        vehicle = VEHICLE_RADIUS + VEHICLE_ALLOWANCE
+        self.margin = np.array([vehicle, LOAD_RADIUS, 0.0, 0.0, 0.0]) + clearance
         # p_j = w_j,v x_v + w_j,l x_l: the vehicle point, the load, the line's points
         self._weights = np.array([[1.0, 0.0], [0.0, 1.0]] + [[1.0 - f, f] for f in LINE_FRACTIONS])
         self.nx, self.nu = nx, nu

@@ -172,6 +172,26 @@ def test_the_penalty_terms_gradient_is_that_of_the_total():
             assert fd / (2 * h) == pytest.approx(grad[k, j], rel=1e-5, abs=1e-6)
 
 
+def test_far_knots_are_held_to_their_own_tolerance():
+    # the first 8 knots to 1e-6, the rest to 5e-2: the bound binds on both, the outer loop
+    # stops once the far knots are within theirs (3 solves here, 6 with every knot at 1e-6)
+    rng = np.random.default_rng(0)
+    model, cost = random_lq_problem(rng, nx=4, nu=2)
+    x0 = 3.0 * rng.normal(size=4)
+    free = model.rollout(x0, dense_lqr(model, cost, x0, N))
+    c = rng.normal(size=4)
+    problem = bound_problem(model, cost, x0, N, c, float(np.quantile(free[1:] @ c, 0.6)))
+    g_free = problem.constraints(free, np.zeros((N, 2)))
+    assert g_free[:8].max() > 1.0 and g_free[8:].max() > 1.0
+    whole = ALSettings(tolerance=1e-6, max_outer=30)
+    near = ALSettings(tolerance=1e-6, max_outer=30, near_knots=8, far_tolerance=5e-2)
+    tight = solve_constrained(problem, np.zeros((N, 2)), EXACT, whole)
+    loose = solve_constrained(problem, np.zeros((N, 2)), EXACT, near)
+    g = problem.constraints(loose.ddp.xs, loose.ddp.us)
+    assert loose.feasible and g[:8].max() <= 1e-6 and g[8:].max() <= 5e-2
+    assert loose.outer_iterations < tight.outer_iterations
+
+
 def test_bad_settings_and_multipliers_are_refused():
     with pytest.raises(ValueError, match="max_outer: must be an integer >= 1"):
         ALSettings(max_outer=0)
@@ -181,6 +201,10 @@ def test_bad_settings_and_multipliers_are_refused():
         ALSettings(penalty_initial=10.0, penalty_max=1.0)
     with pytest.raises(ValueError, match="tolerance"):
         ALSettings(tolerance=float("nan"))
+    with pytest.raises(ValueError, match="near_knots: must be None or an integer >= 1"):
+        ALSettings(near_knots=0)
+    with pytest.raises(ValueError, match="far_tolerance: must be a finite number > 0"):
+        ALSettings(far_tolerance=-1.0)
     rng = np.random.default_rng(0)
     model, cost = random_lq_problem(rng)
     problem = bound_problem(model, cost, np.zeros(model.nx), N, np.ones(model.nx), 1.0)

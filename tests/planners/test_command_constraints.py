@@ -12,6 +12,7 @@ from planners.command_constraints import (
     CONSTRAINT_NAMES,
     CommandLimitConstraints,
     command_limit_sets,
+    reachable_speed_limits,
 )
 from planners.cost import TrackingWeights, tracking_problem
 from planners.euler import EulerDiscretization
@@ -41,15 +42,19 @@ def _trajectory(rng, model, n=5):
     seed=st.integers(0, 2**31 - 1),
     discretization=st.sampled_from(["vi", "euler"]),
     wind=st.floats(0.0, 12.0),
+    measured_speed=st.one_of(st.none(), st.floats(0.0, 4.0)),
 )
-def test_the_jacobians_are_central_differences_through_the_dynamics(seed, discretization, wind):
+def test_the_jacobians_are_central_differences_through_the_dynamics(
+    seed, discretization, wind, measured_speed
+):
     rng = np.random.default_rng(seed)
     system = SlungLoadPointMass(air_velocity=(wind, -0.5 * wind))
     model = MidpointVI(system, 0.1) if discretization == "vi" else EulerDiscretization(system, 0.1)
     xs, us = _trajectory(rng, model)
     n, trim = len(us), system.trim_force
     # the guidance's layout: knot 0 the accelerations, knots 1 .. N-1 all, knot N the speed
-    sets = command_limit_sets(model, *LIMITS, trim)
+    sets = command_limit_sets(model, *LIMITS, trim, measured_speed, n)
+    speeds = np.full(n, LIMITS[0]) if measured_speed is None else sets[1].speeds
     zeros = np.zeros((n + 1, 6))
     problem = tracking_problem(model, TrackingWeights.paper(), xs[0], zeros, zeros, trim, sets)
     assert problem.constraint_names == CONSTRAINT_NAMES
@@ -87,21 +92,39 @@ def test_the_jacobians_are_central_differences_through_the_dynamics(seed, discre
     assert g[0, 0] == -1.0 and np.all(g[n, 1:] == -1.0)
     assert not gx[0, 0].any() and not gx[n, 1:].any()
     # one set on a window: a row per knot, the last without its accelerations
-    window = CommandLimitConstraints(model, *LIMITS, trim).evaluate(xs[2:], us[2:])
+    window = CommandLimitConstraints(model, speeds[1:], *LIMITS[1:], trim)
+    window = window.evaluate(xs[2:], us[2:])
     np.testing.assert_array_equal(window[:-1], g[2:n])
     assert window[-1, 0] == g[n, 0] and np.all(window[-1, 1:] == -1.0)
     # the compiled values equal the module docstring's formulas written out
     vs, _ = model.velocity_trajectory(xs, system.trim_force, jacobian=False)
     v, a = vs[:, :3], np.diff(vs[:, :3], axis=0) / model.dt
-    np.testing.assert_allclose(g[1:, 0], (v[1:] ** 2).sum(1) / LIMITS[0] ** 2 - 1, rtol=1e-14)
+    np.testing.assert_allclose(g[1:, 0], (v[1:] ** 2).sum(1) / speeds**2 - 1, rtol=1e-14)
     np.testing.assert_allclose(g[:n, 1], (a[:, :2] ** 2).sum(1) / LIMITS[1] ** 2 - 1, rtol=1e-12)
     np.testing.assert_allclose(g[:n, 2], a[:, 2] ** 2 / LIMITS[2] ** 2 - 1, rtol=1e-12)
+
+
+def test_the_speed_limit_is_what_the_vehicle_can_slow_to():
+    # from 3 m/s over a 2 m/s limit at 0.5 m/s^2 (the smaller acceleration limit): 2.95, 2.9,
+    # ... m/s until the limit holds
+    limits = reachable_speed_limits(2.0, 0.8, 0.5, 0.1, 3.0, 30)
+    np.testing.assert_allclose(limits[:3], [2.95, 2.9, 2.85])
+    assert np.all(limits[20:] == 2.0) and np.all(np.diff(limits) <= 0)
+    # below the limit, the limit
+    assert np.all(reachable_speed_limits(2.0, 0.8, 0.5, 0.1, 1.0, 30) == 2.0)
 
 
 def test_bad_limits_are_refused():
     model = MidpointVI(SlungLoadPointMass(), 0.1)
     with pytest.raises(ValueError, match="horizontal_acceleration: must be"):
         CommandLimitConstraints(model, 5.0, -1.0, 3.0, model.system.trim_force)
+    with pytest.raises(ValueError, match=r"speed: 3 limits for a window of 6 knots"):
+        xs, us = _trajectory(np.random.default_rng(0), model)
+        CommandLimitConstraints(model, [5.0] * 3, 4.0, 3.0, model.system.trim_force).evaluate(
+            xs, us
+        )
+    with pytest.raises(ValueError, match="speed: must be a finite number > 0"):
+        CommandLimitConstraints(model, [5.0, -1.0], 4.0, 3.0, model.system.trim_force)
     with pytest.raises(ValueError, match="entries: must be some of"):
         CommandLimitConstraints(model, 5.0, 4.0, 3.0, model.system.trim_force, entries=("tilt",))
     with pytest.raises(ValueError, match="command_limits: must be a bool"):
@@ -148,11 +171,11 @@ def test_vi_ddp_plans_inside_limits_its_free_plan_breaks():
     # every plan reported feasible is inside its limits to the outer loop's tolerance (1e-3
     # of the squared limit: 5e-4 of the limit) and the 1 % margin
     assert worst <= LIMIT_MARGIN * (1 + 5e-4)
-    # the plans left above a limit are those started from a vehicle already faster than the
-    # limit (its flight controller overshoots the commanded speed), and they say which
-    # (measured: 15 of the 200 cycles, speed at knot 1: the vehicle flies faster than the
-    # plan's 95 % and cannot slow down within one knot at 0.58 m/s^2)
-    assert len(flagged) <= 20 and all(m.split()[0] in CONSTRAINT_NAMES for m in flagged)
+    # no plan is left above a limit: a vehicle already faster than the planned speed (its
+    # flight controller overshoots the command) gets the speed it can slow to
+    # (reachable_speed_limits); with the limit at every knot, 15 of the 200 cycles could not
+    # slow down within one knot at 0.58 m/s^2 and were flagged
+    assert not flagged, flagged[:3]
     # the environment cuts nothing (37 steps without the limits): the speed is planned to 95 %,
     # which the flight controller's overshoot (up to 2.2 %) stays below
     assert free_saturated > 30 and saturated == 0

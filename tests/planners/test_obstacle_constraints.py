@@ -16,10 +16,22 @@ from planners.command_constraints import CommandLimitConstraints
 from planners.cost import TrackingWeights, tracking_problem
 from planners.ddp import DDP, DDPSettings
 from planners.numdiff import central_jacobian
-from planners.obstacle_constraints import FLANK_ROUNDING, LINE_FRACTIONS, ObstacleConstraints
+from planners.obstacle_constraints import (
+    FLANK_ROUNDING,
+    LINE_FRACTIONS,
+    VEHICLE_ALLOWANCE,
+    ObstacleConstraints,
+)
 from planners.systems import SlungLoadPointMass
 from planners.variational import MidpointVI
-from slung_env.maneuvers.obstacles import LOAD_RADIUS, VEHICLE_RADIUS, Obstacles, Pole, Wall
+from slung_env.maneuvers.obstacles import (
+    LOAD_RADIUS,
+    VEHICLE_RADIUS,
+    Obstacles,
+    Pole,
+    Wall,
+    body_clearance,
+)
 
 SYSTEM = SlungLoadPointMass()
 MODEL = MidpointVI(SYSTEM, 0.1)
@@ -59,7 +71,7 @@ def test_values_are_the_geometry_and_jacobians_central_differences(seed, clearan
     for k in range(n + 1):
         xv, xl = xs[k, :3], xs[k, 3:6]
         points = [xv, xl, *((1 - f) * xv + f * xl for f in LINE_FRACTIONS)]
-        radii = [VEHICLE_RADIUS, LOAD_RADIUS, 0.0, 0.0, 0.0]
+        radii = [VEHICLE_RADIUS + VEHICLE_ALLOWANCE, LOAD_RADIUS, 0.0, 0.0, 0.0]
         expected = [
             max(r + clearance - POLE.signed_distance(p), _ridge_profile(p, r + clearance))
             for p, r in zip(points, radii, strict=True)
@@ -140,4 +152,41 @@ def test_the_plan_goes_around_a_pole_the_free_plan_goes_through():
     assert whole_line.min() > 0.9  # between its points the line keeps 90 % of the clearance
     # the detour costs: the constrained plan is dearer than the free one, and still arrives
     assert result.cost > free.cost
-    assert np.linalg.norm(xs[-1, 3:5] - goal[3:5]) < 1.0
+    # (within 1.5 m at the horizon's end: the vehicle keeps 3 m from the face, its allowance
+    # included, measured 1.006 m)
+    assert np.linalg.norm(xs[-1, 3:5] - goal[3:5]) < 1.5
+
+
+def test_the_guidance_flies_the_slalom_keeping_its_clearance():
+    # VI-DDP on the guidance model (true state) past the slalom's three poles: the plans keep
+    # the clearance, and with the multipliers carried from cycle to cycle and the far knots
+    # held to 3 cm (HELD_AHEAD) one outer solve is enough in most cycles where an obstacle is
+    # active (the count does not depend on the machine's speed)
+    from collections import Counter
+
+    from planners.guidance import VIDDPGuidance
+    from planners.model_loop import run_on_model
+    from slung_env.maneuvers import make_maneuver
+
+    maneuver = make_maneuver("slalom")
+    guidance = VIDDPGuidance()
+    outer, active, solve = [], [], guidance._solve
+
+    def solve_and_count(t, q, v):
+        plan, report = solve(t, q, v)
+        outer.append(report.diagnostics["plan_limits_outer"])
+        active.append(plan.multipliers[:, 3:].any())  # an obstacle's multiplier (after 3 limits)
+        return plan, report
+
+    guidance._solve = solve_and_count
+    trace = run_on_model(guidance, maneuver, duration=25.0)
+    # measured: 142 of 226 active cycles need one outer solve (with the whole horizon held
+    # to 1 mm, 43 of 250 cycles did)
+    counts = Counter(o for o, a in zip(outer, active, strict=True) if a)
+    assert sum(counts.values()) > 150  # the poles are in the plans most of the flight
+    assert counts[1] > 0.5 * sum(counts.values())
+    # the flown clearance (the model's vehicle point as the hook) keeps the 1 m to 1 mm
+    clearance = [
+        body_clearance(maneuver.obstacles, q[:3], q[:3], q[3:]).clearance for q in trace.q
+    ]
+    assert min(clearance) >= 1.0 - 1e-3
