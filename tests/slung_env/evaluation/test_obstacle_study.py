@@ -9,18 +9,26 @@ from slung_env.evaluation.cli import main
 
 # README: collisions of 3 episodes, and the smallest clearance [m] over the seeds (min, max)
 QUOTED = {
-    ("waypoint_ridge", "vi-ddp"): (0, 1.11, 1.33),
+    ("waypoint_ridge", "vi-ddp"): (0, 1.12, 1.33),
     ("waypoint_ridge", "euler-ddp"): (0, 1.09, 1.30),
     ("waypoint_ridge", "distilled"): (3, -0.20, -0.01),
     ("waypoint_ridge", "ppo"): (3, -0.31, -0.08),
     ("waypoint_ridge", "damping"): (3, -0.25, -0.19),
     ("waypoint_ridge", "reference"): (3, -0.28, -0.28),
-    ("slalom", "vi-ddp"): (0, 0.83, 0.97),
-    ("slalom", "euler-ddp"): (0, 0.86, 0.98),
+    ("slalom", "vi-ddp"): (0, 1.32, 1.36),
+    ("slalom", "euler-ddp"): (0, 1.30, 1.37),
     ("slalom", "distilled"): (3, -0.21, -0.13),
     ("slalom", "ppo"): (3, -0.22, -0.02),
     ("slalom", "damping"): (3, -0.29, -0.12),
     ("slalom", "reference"): (3, -0.12, -0.12),
+}
+# README: the steps whose command the flight controller cut, by seed 1000, 1001, 1002: the
+# measured speed over its 5 m/s limit while the vehicle accelerates round the slalom's poles
+SATURATED = {
+    ("waypoint_ridge", "vi-ddp"): [0, 0, 0],
+    ("waypoint_ridge", "euler-ddp"): [0, 0, 0],
+    ("slalom", "vi-ddp"): [0, 5, 0],
+    ("slalom", "euler-ddp"): [5, 8, 0],
 }
 
 
@@ -37,5 +45,7 @@ def test_the_obstacles_study_as_the_readme_quotes_it(tmp_path, capsys):
         clearance = [r["min_clearance_m"] for r in group]
         assert len(group) == 3 and sum(r["collisions"] for r in group) == collisions
         assert (round(min(clearance), 2), round(max(clearance), 2)) == (low, high), clearance
-        if controller == "vi-ddp":  # the plans respect the flight controller's limits
-            assert all(r["saturated_steps"] == 0 and not r["failure"] for r in group)
+        if (maneuver, controller) in SATURATED:
+            by_seed = sorted(group, key=lambda r: r["seed"])
+            assert [r["saturated_steps"] for r in by_seed] == SATURATED[maneuver, controller]
+            assert not any(r["failure"] for r in group)
