@@ -13,6 +13,19 @@ discrete problem). The model carries the load's drag in the wind estimate as the
 controllers' does (`wind_model`, `RecedingHorizonGuidance`): the drag coefficient and the air
 velocity are runtime parameters of the compiled solver, set from self.system every cycle.
 
+Constraints (`command_limits`, the task's obstacles; planners.acados_ocp's module docstring):
+the command limits DDPGuidance plans to (`planned_limits`) and the task's poles and walls at its
+clearance are soft nonlinear path constraints of the OCP, their values runtime parameters, so
+one compiled solver per (command limits or not, number of poles, number of walls) serves every
+task. A task without obstacles first solves the unconstrained OCP (today's solver): a plan that
+keeps the limits is flown as it is, bit for bit the unconstrained controller's; only a plan that
+exceeds one (by more than `LIMIT_TOLERANCE`) is solved again, from the same warm start, with the
+constraints. A task with obstacles always solves the constrained OCP. Every constrained cycle
+reports, as DDPGuidance does, `diagnostics["plan_limits_ok"]` (the returned plan's largest
+violation at most 1e-3 of a squared limit or 1 mm), `plan_limits_violation` and
+`plan_limits_message` naming the constraint and the knot, evaluated on the plan by the
+project's own kernels (planners.command_constraints, planners.obstacle_constraints).
+
 A solver status other than success (0) is a failed solve: the last good plan is kept and
 `diagnostics["plan_message"]` gives the acados status. Without the extra `.[acados]` the
 constructor raises ImportError saying which extra to install.
@@ -20,6 +33,7 @@ constructor raises ImportError saying which extra to install.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -35,9 +49,12 @@ from planners.acados_ocp import (
     SolverKey,
     acados_available,
 )
+from planners.augmented_lagrangian import ConstraintStack
+from planners.command_constraints import CONSTRAINT_NAMES, CommandLimitConstraints
 from planners.cost import TrackingWeights
-from planners.guidance import Plan, RecedingHorizonGuidance, SolveReport
-from slung_env.maneuvers import Task
+from planners.guidance import Plan, RecedingHorizonGuidance, SolveReport, planned_limits
+from planners.obstacle_constraints import ObstacleConstraints
+from slung_env.maneuvers import Pole, Task
 
 # acados' return codes (acados_c/ocp_nlp_interface.h, ACADOS_* in types.h)
 ACADOS_STATUS = {
@@ -48,6 +65,9 @@ ACADOS_STATUS = {
     4: "QP solver failed",
     5: "solver created",
 }
+# [-] or [m]: the largest violation of a returned plan counted as feasible, DDPGuidance's
+# (ALSettings.tolerance): 1e-3 of a squared limit (0.05 % of the limit), 1 mm of clearance
+LIMIT_TOLERANCE = 1e-3
 
 
 class AcadosGuidance(RecedingHorizonGuidance):
@@ -68,6 +88,10 @@ class AcadosGuidance(RecedingHorizonGuidance):
         The VI's quadrature point (integrator "vi" only; 1/2 is the midpoint rule).
     max_iterations
         SQP iterations per call in "sqp" mode.
+    command_limits : bool
+        Plan inside the flight controller's limits as DDPGuidance does (`planned_limits`,
+        module docstring); False: unconstrained, the environment cutting what exceeds them.
+        The task's obstacles are constraints whatever this flag.
     """
 
     name = "acados-nmpc"
@@ -83,6 +107,7 @@ class AcadosGuidance(RecedingHorizonGuidance):
         alpha: float = 0.5,
         max_iterations: int = 50,
         wind_model: bool = True,
+        command_limits: bool = True,
     ) -> None:
         if not acados_available():
             raise ImportError(f"controller 'acados-nmpc': {INSTALL_HINT}")
@@ -100,9 +125,15 @@ class AcadosGuidance(RecedingHorizonGuidance):
         if integrator != "vi" and alpha != 0.5:
             raise ValueError(f"alpha: only the 'vi' integrator has one, got {alpha!r}")
         self.max_iterations = 1 if solver == "rti" else int(max_iterations)
+        if not isinstance(command_limits, bool | np.bool_):
+            raise ValueError(f"command_limits: must be a bool, got {type(command_limits).__name__}")
+        self.command_limits = bool(command_limits)
         self.key = SolverKey(integrator, self.knots, self.dt, self.alpha, solver,
                              self.max_iterations)  # fmt: skip
-        self._ocp = None  # the compiled solver, made at the first reset
+        self._ocps: dict[SolverKey, GuidanceOCP] = {}  # the compiled solvers, made at resets
+        self._ocp = None  # the unconstrained solver of the task (None: it has obstacles)
+        self._constrained = None  # the constrained one (None: no constraint)
+        self._constraints = None  # the constraints' evaluation on a plan (ConstraintStack)
 
     @classmethod
     def missing_requirement(cls) -> str:
@@ -110,15 +141,70 @@ class AcadosGuidance(RecedingHorizonGuidance):
 
     # -- RecedingHorizonGuidance hooks ------------------------------------------------------
 
+    def _solver(self, key: SolverKey) -> GuidanceOCP:
+        if key not in self._ocps:
+            self._ocps[key] = GuidanceOCP(key)
+        return self._ocps[key]
+
     def _setup(self, task: Task) -> None:
-        if self._ocp is None:
-            self._ocp = GuidanceOCP(self.key)
-        self._ocp.configure(self.system, self.weights)
+        poles = sum(isinstance(o, Pole) for o in task.obstacles)
+        walls = len(task.obstacles) - poles
+        key = dataclasses.replace(self.key, command_limits=self.command_limits, poles=poles,
+                                  walls=walls)  # fmt: skip
+        self._ocp = self._solver(self.key) if len(task.obstacles) == 0 else None
+        self._constrained = self._solver(key) if key.constrained else None
+        self._constraints = None
+        for ocp in (self._ocp, self._constrained):
+            if ocp is not None:
+                ocp.configure(self.system, self.weights)
+        if self._constrained is not None:
+            limits = planned_limits(task.command_limits)
+            table = task.obstacles.table
+            is_pole = np.array([isinstance(o, Pole) for o in task.obstacles], dtype=bool)
+            rows = np.vstack([table[is_pole], table[~is_pole]]).reshape(-1, 6)
+            # the points' margins are the DDP planner's (its radii and allowances)
+            obstacles = ObstacleConstraints(task.obstacles, task.clearance, 6, 3)
+            self._constrained.set_constraints(limits, obstacles.margin, rows)
+            sets, trim = [], self.system.trim_force  # (the OCP's velocities take no input)
+            if self.command_limits:
+                # the plan's velocities are the OCP's (`GuidanceOCP.velocity_trajectory`)
+                sets.append(CommandLimitConstraints(self._constrained, *limits, trim))
+            if len(task.obstacles):
+                sets.append(obstacles)
+            self._constraints = ConstraintStack(*sets)
+
+    def _limits_report(self, ocp: GuidanceOCP, xs: np.ndarray) -> dict[str, Any]:
+        """DDPGuidance's diagnostics of the plan xs (N+1, nx): the largest violation, which
+        constraint and knot, against LIMIT_TOLERANCE."""
+        constraints = self._constraints
+        configurations = ocp.configurations(xs)  # the obstacles' kernels take Cartesian q
+        g = np.hstack([
+            s.evaluate(xs if isinstance(s, CommandLimitConstraints) else configurations, None)
+            for s in constraints.sets
+        ])  # fmt: skip
+        # knot 0 is the measured state: its speed and clearances are not the plan's to change
+        g[0, [name not in CONSTRAINT_NAMES[1:] for name in constraints.names]] = -1.0
+        knot, which = np.unravel_index(int(np.argmax(g)), g.shape)
+        violation = max(0.0, float(g[knot, which]))
+        feasible = violation <= LIMIT_TOLERANCE
+        name = constraints.names[which]
+        if feasible:
+            message = ""
+        elif constraints.units[which] == "m":
+            message = f"{name} short by {violation:.3g} m at knot {knot}"
+        else:
+            message = (f"{name} above its limit by {100 * violation:.2g} % (of the squared "
+                       f"limit) at knot {knot}")  # fmt: skip
+        return {"plan_limits_ok": feasible, "plan_limits_violation": violation,
+                "plan_limits_message": message}  # fmt: skip
 
     def _solve(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[Plan, SolveReport]:
-        ocp, n, trim = self._ocp, self.knots, self.system.trim_force
-        ocp.set_system(self.system)  # its load drag in the current air velocity
-        x0 = ocp.initial_state(q, v)
+        n, trim = self.knots, self.system.trim_force
+        first = self._ocp if self._ocp is not None else self._constrained
+        for ocp in (self._ocp, self._constrained):
+            if ocp is not None:
+                ocp.set_system(self.system)  # its load drag in the current air velocity
+        x0 = first.initial_state(q, v)
         if self.plan is not None:  # the last good plan, shifted to t
             us = self.plan.shifted_controls(t, trim)
             xs = self.plan.shifted_states(t)
@@ -126,7 +212,19 @@ class AcadosGuidance(RecedingHorizonGuidance):
         else:
             us, xs = np.tile(trim, (n, 1)), np.tile(x0, (n + 1, 1))
         q_ref, v_ref = self.references(t)
+        ocp = first
         solution = ocp.solve(x0, xs, us, q_ref, v_ref)
+        diagnostics: dict[str, Any] = {"acados_status": solution.status}
+        if self._constrained is not None:
+            limits = self._limits_report(ocp, solution.xs)
+            if ocp is not self._constrained and not limits["plan_limits_ok"]:
+                # the free plan exceeds a limit: solve again with the constraints
+                ocp = self._constrained
+                solution = ocp.solve(x0, xs, us, q_ref, v_ref)
+                limits = self._limits_report(ocp, solution.xs)
+            diagnostics.update(limits, acados_status=solution.status,
+                               plan_limits_slack=solution.slack,
+                               plan_constrained=ocp is self._constrained)  # fmt: skip
         status = solution.status
         # RTI: one iteration is the whole budget, never "maximum iterations reached"
         success = status == 0 or (self.solver == "rti" and status == 2)
@@ -140,10 +238,11 @@ class AcadosGuidance(RecedingHorizonGuidance):
             cost=solution.cost,
             iterations=solution.iterations,
             message=message,
-            diagnostics={"acados_status": status},
+            diagnostics=diagnostics,
         )
         return plan, report
 
     def describe(self) -> dict[str, Any]:
         return {"integrator": self.integrator, "solver": self.solver, "knots": self.knots,
-                "dt": self.dt, "max_iterations": self.max_iterations}  # fmt: skip
+                "dt": self.dt, "max_iterations": self.max_iterations,
+                "command_limits": self.command_limits}  # fmt: skip

@@ -30,6 +30,26 @@ relative, at up to 8.5x the project's drag and 25 m/s of slip; 2 steps leave 2e-
 (`SLIP_FLOOR`), so that casadi's derivatives exist at r = 0 (where the exact |r| has none and
 its chain rule gives 0/0); F then differs from the project's by at most c eps^2 / 2, 3e-18 N.
 
+Constraints (`SolverKey.command_limits`, `.poles`, `.walls`; none: today's unconstrained
+solver, its digest unchanged): nonlinear path constraints h(x_k, u_k) <= 0 at stages 0 .. N-1
+and h_e(x_N) <= 0 at the end, every row soft (`SLACK_L1`, `SLACK_L2`), so that the QP stays
+feasible from a state that already violates one; the geometry and the limits are runtime
+parameters (`constraint_parameters`), so one compiled solver serves any layout of as many poles
+and walls. The rows (`constraint_names`), each as planners.command_constraints and
+planners.obstacle_constraints state them:
+- the speed |v_k|^2 / s^2 - 1 of the vehicle point, knots 1 .. N (knot 0 is the measured state:
+  loose there, `LOOSE`);
+- the accelerations |a_k,NE|^2 / a_h^2 - 1 and a_k,D^2 / a_v^2 - 1, knots 0 .. N-1, with
+  a_k = (v(x_k+1) - v(x_k)) / dt the command's mean acceleration over the interval, written
+  in the stage's (x_k, u_k) through the step itself: "vi" the disc_dyn_expr (the DDP's
+  a_k exactly), "rk4" the same RK4 step that ERK takes (equal to round-off), "irk" that
+  explicit RK4 step of the continuous model as a surrogate of the Gauss-Legendre step (both
+  fourth order: at random states, rates and controls 2e-5 m/s^2 apart in a_k, 1e-5 of the
+  squared limit, against the 1e-3 the diagnostics allow);
+- the obstacles, knots 1 .. N, five points (vehicle, load, line at 1/4, 1/2, 3/4) times each
+  obstacle, one row each (their max is ObstacleConstraints' value): poles r + c - d(p) with
+  the exact signed distance to the prism, walls the 45-degree softplus ridge A(s) - alt(p).
+
 The masses, the cable length, gravity, the drag coefficient and the air velocity are runtime
 parameters (`PARAMETERS`, set per solve from the controller's model, whose air velocity follows
 the wind estimate), and the weights and references are set per solve: one compiled solver
@@ -70,8 +90,32 @@ NQ, NU, NY = 6, 3, 15  # Cartesian configuration, input, stage residual sizes
 PARAMETERS = ("vehicle_mass", "load_mass", "cable_length", "gravity", "load_drag", "w_x", "w_y")
 # the generated model's form, part of every solver's digest: change it with the model
 MODEL_FORM = "load-drag-2-trapezoidal"
+# the constraints' form, part of a constrained solver's digest: change it with them
+CONSTRAINT_FORM = "limits-obstacles-2"
 SLIP_FLOOR = 1e-8  # [m/s] eps of |r| = sqrt(|r|^2 + eps^2) (module docstring)
 DRAG_NEWTON_STEPS = 3  # unrolled Newton steps of "vi"'s implicit p_{k+1} (module docstring)
+# the constraints' runtime parameters after PARAMETERS: the planned speed [m/s], horizontal and
+# vertical acceleration [m/s^2], the five points' margins [m] (ObstacleConstraints.margin: the
+# radius plus the clearance), then one table row (ROW_FIELDS, 6) per pole and per wall, poles
+# first
+LIMIT_PARAMETERS = ("speed_limit", "horizontal_limit", "vertical_limit", "vehicle_margin",
+                    "load_margin", "line_margin_1", "line_margin_2", "line_margin_3")  # fmt: skip
+ROW_SIZE = 6
+# [cost / unit] the L1 weight of a slack, per metre (obstacles) or per unit of the squared limit
+# (limits); acados scales a stage's by dt as its cost (1e4 per knot): an exact penalty, above
+# the multipliers met on the obstacle maneuvers, so a constraint that can hold holds exactly.
+# Measured in closed loop on the slalom: 1e4 left slacks up to 0.16 m in 173 of 200 cycles,
+# 1e5 only where knot 1 cannot be moved (the same as 3e5); 1e6 made HPIPM fail (NaN) on the ridge
+SLACK_L1 = 1e5
+# [cost / unit^2] the L2 weight: small beside the L1 (a 1 cm slack's is 5e-6 of its L1 term)
+# and enough to make the QP strictly convex in the slacks
+SLACK_L2 = 1e2
+# [-] or [m]: the upper bound of a row that must not act (the speed and the obstacles at knot 0,
+# fixed by the measured state) and the lower bound of every row (they are one-sided)
+LOOSE = 1e6
+# [m] eps of the geometry's smoothed norms sqrt(|r|^2 + eps^2), so that casadi's derivatives
+# exist on a pole's axis and at a footprint's edge; changes a distance by at most eps
+GEOMETRY_FLOOR = 1e-9
 
 
 def acados_available() -> bool:
@@ -220,10 +264,112 @@ def _minimal_model():
     return x, u, par, dynamics, q, velocity
 
 
+def _rk4_step(x, u, par, explicit, dt):
+    """One explicit RK4 step (nx,) of xdot = explicit(x, u, par) over dt (casadi), the step
+    acados' ERK takes with 4 stages and 1 step."""
+    import casadi as ca
+
+    f = ca.Function("f", [x, u, par], [explicit])
+    k1 = f(x, u, par)
+    k2 = f(x + 0.5 * dt * k1, u, par)
+    k3 = f(x + 0.5 * dt * k2, u, par)
+    k4 = f(x + dt * k3, u, par)
+    return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+def _softplus(x):
+    """ln(1 + e^x), overflow-free (casadi)."""
+    import casadi as ca
+
+    return ca.fmax(x, 0.0) + ca.log1p(ca.exp(-ca.fabs(x)))
+
+
+def _pole_value(point, row, margin):
+    """margin - d(point) [m]: d the signed distance to the prism of a pole's row (6,) (casadi;
+    slung_env.maneuvers.obstacles.prism_distance with start == end)."""
+    import casadi as ca
+
+    dx, dy = point[0] - row[0], point[1] - row[1]
+    rho = ca.sqrt(dx * dx + dy * dy + GEOMETRY_FLOOR**2) - row[4]  # horizontal, to the side
+    altitude = -point[2]
+    dv = ca.fmax(altitude - row[5], -altitude)  # vertical, to the top or the ground
+    oh, ov = ca.fmax(rho, 0.0), ca.fmax(dv, 0.0)
+    inside = ca.fmax(rho, dv)
+    outside = ca.sqrt(oh * oh + ov * ov + GEOMETRY_FLOOR**2)
+    return margin - ca.if_else(inside > 0.0, outside, inside)
+
+
+def _wall_value(point, row, margin):
+    """A(s) - alt(point) [m]: the ridge profile of a wall's row (6,) (casadi;
+    planners.obstacle_constraints)."""
+    import casadi as ca
+
+    from planners.obstacle_constraints import FLANK_ROUNDING as eps
+
+    a0, a1, b0, b1, half, height = (row[i] for i in range(ROW_SIZE))
+    d0, d1 = b0 - a0, b1 - a1
+    along = ((point[0] - a0) * d0 + (point[1] - a1) * d1) / ca.fmax(d0 * d0 + d1 * d1, 1e-300)
+    t = ca.fmin(ca.fmax(along, 0.0), 1.0)
+    r0, r1 = point[0] - (a0 + t * d0), point[1] - (a1 + t * d1)
+    s = ca.sqrt(r0 * r0 + r1 * r1 + GEOMETRY_FLOOR**2)
+    softplus = _softplus((s - half - margin) / eps)
+    return height + margin + eps * (np.log(2.0) - softplus) + point[2]  # altitude = -z
+
+
+def constraint_names(key) -> tuple[str, ...]:
+    """The names of the rows of h (stages 0 .. N-1); h_e has the speed and obstacle rows."""
+    from planners.command_constraints import CONSTRAINT_NAMES
+    from planners.obstacle_constraints import OBSTACLE_CONSTRAINT_NAMES
+
+    names = list(CONSTRAINT_NAMES) if key.command_limits else []
+    kinds = ["pole"] * key.poles + ["wall"] * key.walls
+    for point in OBSTACLE_CONSTRAINT_NAMES:
+        names += [f"{point}, {kind} {i}" for i, kind in enumerate(kinds)]
+    return tuple(names)
+
+
+def _constraint_expressions(key, x, u, par, dynamics, q, velocity):
+    """(h (nh,), h_e (nh_e,)) [-] and [m], <= 0 when held (module docstring), of the stage's
+    x, u and the parameters par: PARAMETERS, LIMIT_PARAMETERS, the obstacles' rows."""
+    import casadi as ca
+
+    from planners.obstacle_constraints import LINE_FRACTIONS
+
+    base = len(PARAMETERS)
+    speed, horizontal, vertical = (par[base + i] for i in range(3))
+    v = velocity[:3]
+    path, terminal = [], []
+    if key.command_limits:
+        if key.integrator == "vi":
+            x1 = dynamics["disc_dyn_expr"]
+            M, m = par[0], par[1]
+            v1 = _knot_velocity(x1[:NQ], x1[NQ:], M, m)[:3]
+        else:
+            v1 = _rk4_step(x, u, par, dynamics["f_expl_expr"], key.dt)[5:8]
+        a = (v1 - v) / key.dt
+        g_speed = ca.dot(v, v) / speed**2 - 1.0
+        path += [g_speed, (a[0] ** 2 + a[1] ** 2) / horizontal**2 - 1.0,
+                 a[2] ** 2 / vertical**2 - 1.0]  # fmt: skip
+        terminal.append(g_speed)
+    fractions = [0.0, 1.0, *LINE_FRACTIONS]  # of the way from the hook to the load
+    first = base + len(LIMIT_PARAMETERS)
+    rows = [par[first + ROW_SIZE * i : first + ROW_SIZE * (i + 1)]
+            for i in range(key.poles + key.walls)]  # fmt: skip
+    for j, f in enumerate(fractions):
+        point = (1.0 - f) * q[:3] + f * q[3:]
+        margin = par[base + 3 + j]
+        for i, row in enumerate(rows):
+            value = _pole_value if i < key.poles else _wall_value
+            path.append(value(point, row, margin))
+            terminal.append(path[-1])
+    return ca.vertcat(*path), ca.vertcat(*terminal)
+
+
 @dataclass(frozen=True)
 class SolverKey:
     """What a compiled solver depends on (everything else is set at runtime; the model's form
-    `MODEL_FORM` is in the digest)."""
+    `MODEL_FORM` is in the digest). The constraints: the command limits or not, and how many
+    poles and walls (their geometry is a runtime parameter)."""
 
     integrator: Integrator
     knots: int
@@ -231,9 +377,29 @@ class SolverKey:
     alpha: float
     nlp_solver: NlpSolver
     max_iterations: int
+    command_limits: bool = False
+    poles: int = 0
+    walls: int = 0
+
+    @property
+    def constrained(self) -> bool:
+        return self.command_limits or self.poles + self.walls > 0
+
+    @property
+    def parameter_count(self) -> int:
+        """The runtime parameters' size: PARAMETERS, then (constrained) the limits, the
+        points' margins and a row per obstacle."""
+        extra = len(LIMIT_PARAMETERS) + ROW_SIZE * (self.poles + self.walls)
+        return len(PARAMETERS) + (extra if self.constrained else 0)
 
     def digest(self) -> str:
-        text = json.dumps(self.__dict__, sort_keys=True) + _acados_version() + MODEL_FORM
+        fields = dict(self.__dict__)
+        if not self.constrained:  # an unconstrained key keeps the digest it had before them
+            for name in ("command_limits", "poles", "walls"):
+                del fields[name]
+        text = json.dumps(fields, sort_keys=True) + _acados_version() + MODEL_FORM
+        if self.constrained:  # and the slacks' weights, compiled into the solver
+            text += f"{CONSTRAINT_FORM} {SLACK_L1:g} {SLACK_L2:g}"
         return hashlib.sha1(text.encode()).hexdigest()[:12]
 
 
@@ -251,6 +417,27 @@ def cache_directory() -> Path:
     return Path(os.environ.get(CACHE_VARIABLE, default))
 
 
+def constraint_parameters(key: SolverKey, limits=None, margins=None, rows=None) -> np.ndarray:
+    """The constraints' runtime parameters (after PARAMETERS; empty for an unconstrained key):
+    limits (3,) the planned speed [m/s] and accelerations [m/s^2] (None, or a key without
+    command limits: LOOSE), margins (5,) [m] the points' (ObstacleConstraints.margin; None:
+    zero) and rows (poles + walls, 6) the obstacles' table rows, poles first (None: far away,
+    a key's default)."""
+    if not key.constrained:
+        return np.zeros(0)
+    count = key.poles + key.walls
+    if rows is None:
+        rows = np.tile([LOOSE, LOOSE, LOOSE, LOOSE, 1.0, 1.0], (count, 1))
+    rows = np.asarray(rows, dtype=np.float64).reshape(-1, ROW_SIZE)
+    if rows.shape[0] != count:
+        raise ValueError(f"rows: the solver has {count} obstacles, got {rows.shape[0]}")
+    if limits is None or not key.command_limits:
+        limits = np.full(3, LOOSE)
+    limits = np.asarray(limits, dtype=np.float64).reshape(3)
+    margins = np.zeros(5) if margins is None else np.asarray(margins, dtype=np.float64)
+    return np.concatenate([limits, margins.reshape(5), rows.ravel()])
+
+
 def _build_ocp(key: SolverKey, directory: Path):
     """The AcadosOcp of `key`, to be generated into `directory`."""
     at = _acados()
@@ -260,6 +447,8 @@ def _build_ocp(key: SolverKey, directory: Path):
         x, u, par, dynamics, q, velocity = _minimal_model()
     import casadi as ca
 
+    if key.constrained:  # the constraints' parameters after the model's
+        par = ca.vertcat(par, ca.SX.sym("constraints", key.parameter_count - len(PARAMETERS)))
     model = at.AcadosModel()
     model.name = f"slung_{key.integrator}_{key.digest()}"
     model.x, model.u, model.p = x, u, par
@@ -270,7 +459,11 @@ def _build_ocp(key: SolverKey, directory: Path):
     ocp = at.AcadosOcp()
     ocp.model = model
     ocp.dims.N = key.knots
-    ocp.parameter_values = np.array([64.0, 3.81, 14.0, 9.80665, 0.0, 0.0, 0.0])  # set per solve
+    model_defaults = [64.0, 3.81, 14.0, 9.80665, 0.0, 0.0, 0.0]  # set per solve
+    ocp.parameter_values = np.concatenate([model_defaults, constraint_parameters(key)])
+    if key.constrained:
+        h, h_e = _constraint_expressions(key, x, u, par, dynamics, q, velocity)
+        _set_constraints(ocp, h, h_e)
     ocp.cost.cost_type = ocp.cost.cost_type_e = "NONLINEAR_LS"
     ocp.cost.W, ocp.cost.W_e = np.eye(NY), np.eye(NQ)
     ocp.cost.yref, ocp.cost.yref_e = np.zeros(NY), np.zeros(NQ)
@@ -279,6 +472,16 @@ def _build_ocp(key: SolverKey, directory: Path):
     options.tf = key.knots * key.dt
     options.qp_solver = "PARTIAL_CONDENSING_HPIPM"
     options.hessian_approx = "GAUSS_NEWTON"
+    if key.constrained:
+        # the constraints' curvature joins the Gauss-Newton Hessian (cost and dynamics stay
+        # Gauss-Newton): without it the SQP cycled on an active acceleration limit (the
+        # tangential step of a quadratic limit overshoots: 50 iterations at 26 % above it;
+        # with it 12 iterations to 1e-14), and one RTI step would jitter the same way. The
+        # eigenvalues below reg_epsilon (the poles' concave distance) are projected up to it.
+        options.hessian_approx = "EXACT"
+        options.exact_hess_cost = options.exact_hess_dyn = 0
+        options.exact_hess_constr = 1
+        options.regularize_method = "PROJECT"
     options.nlp_solver_type = NLP_SOLVERS[key.nlp_solver]
     options.nlp_solver_max_iter = key.max_iterations
     options.tol = 1e-8
@@ -294,6 +497,20 @@ def _build_ocp(key: SolverKey, directory: Path):
         options.sim_method_num_stages, options.sim_method_num_steps = 2, 1
     ocp.code_export_directory = str(directory / "code")
     return ocp
+
+
+def _set_constraints(ocp, h, h_e) -> None:
+    """Put h <= 0 (stages 0 .. N-1) and h_e <= 0 (N) on `ocp`, every row soft with the L1
+    weight SLACK_L1 and the L2 weight SLACK_L2 on both sides (the lower bound is -LOOSE)."""
+    model, constraints, cost = ocp.model, ocp.constraints, ocp.cost
+    model.con_h_expr, model.con_h_expr_e = h, h_e
+    for suffix, size in (("", h.shape[0]), ("_e", h_e.shape[0])):
+        setattr(constraints, "lh" + suffix, np.full(size, -LOOSE))
+        setattr(constraints, "uh" + suffix, np.zeros(size))
+        setattr(constraints, "idxsh" + suffix, np.arange(size))
+        for name, weight in (("zl", SLACK_L1), ("zu", SLACK_L1), ("Zl", SLACK_L2),
+                             ("Zu", SLACK_L2)):  # fmt: skip
+            setattr(cost, name + suffix, np.full(size, weight))
 
 
 def create_solver(key: SolverKey):
@@ -403,6 +620,15 @@ class StageArrays:
             if status != 0:
                 raise RuntimeError(f"acados refused the parameters at knot {k} (status {status})")
 
+    def slacks(self, ns: int, ns_terminal: int) -> tuple[np.ndarray, np.ndarray]:
+        """The soft constraints' slacks [lower, upper]: (N, 2 ns) at the stages, (2 ns_e,) at
+        the end (ns, ns_e: the stages' and the end's soft rows)."""
+        stages, terminal = np.empty((2, self.knots, ns)), np.empty((2, 1, ns_terminal))
+        for i, field in enumerate((b"sl", b"su")):
+            self._rows(self._out_get, self._out, field, stages[i])
+            self._rows(self._out_get, self._out, field, terminal[i], first=self.knots)
+        return np.hstack([stages[0], stages[1]]), terminal[:, 0].ravel()
+
     def iterate(self, nx: int, nu: int) -> tuple[np.ndarray, np.ndarray]:
         """The current iterate: states (N+1, nx) and controls (N, nu)."""
         xs, us = np.empty((self.knots + 1, nx)), np.empty((self.knots, nu))
@@ -421,6 +647,8 @@ class OCPSolution:
     cost: float
     status: int
     iterations: int
+    slack: float = 0.0  # the largest slack of the soft constraints [-] or [m] (0: none)
+    # (cost: eq. 67 of the plan, the slacks' penalty not included)
 
 
 class GuidanceOCP:
@@ -432,6 +660,35 @@ class GuidanceOCP:
         self._io = StageArrays(self.solver)
         self.system = None
         self._parameters = None
+        self._constraint_parameters = constraint_parameters(key)  # none acting until set
+        if key.constrained:  # knot 0 is the measured state: only its accelerations act
+            names = constraint_names(key)
+            self._soft_rows = (len(names), len(names) - 2 * key.command_limits)
+            upper = np.where([n in ("horizontal_acceleration", "vertical_acceleration")
+                              for n in names], 0.0, LOOSE)  # fmt: skip
+            self.solver.constraints_set(0, "uh", upper)
+
+    @property
+    def dt(self) -> float:
+        return self.key.dt
+
+    def set_constraints(self, limits, margins, rows: np.ndarray) -> None:
+        """The constraints' runtime parameters from the next solve on: limits (3,) the planned
+        speed [m/s] and accelerations [m/s^2] (ignored without `key.command_limits`), margins
+        (5,) [m] the points' (ObstacleConstraints.margin; None: zero), rows (poles + walls, 6) the
+        obstacles' table rows, poles first."""
+        key = self.key
+        if not key.constrained:
+            raise ValueError("set_constraints: this solver has no constraints")
+        self._constraint_parameters = constraint_parameters(key, limits, margins, rows)
+        if self.system is not None:
+            self._write_parameters(parameters(self.system))
+
+    def _write_parameters(self, model_values: np.ndarray) -> None:
+        values = np.concatenate([model_values, self._constraint_parameters])
+        if self._parameters is None or not np.array_equal(values, self._parameters):
+            self._io.set_parameters(values)
+            self._parameters = values
 
     def configure(self, system, weights) -> None:
         """Set the model (`set_system`) and the eq. 67 weights at every knot.
@@ -454,10 +711,7 @@ class GuidanceOCP:
 
         if system is self.system:
             return
-        values = parameters(system)
-        if self._parameters is None or not np.array_equal(values, self._parameters):
-            self._io.set_parameters(values)
-            self._parameters = values
+        self._write_parameters(parameters(system))
         self.system = system
         self._vi = MidpointVI(system, self.key.dt, self.key.alpha)
 
@@ -475,6 +729,19 @@ class GuidanceOCP:
             return self._vi.velocity_trajectory(xs, self.system.trim_force, jacobian=False)[0]
         return cartesian(xs, self.system.cable_length)[1]
 
+    def configurations(self, xs: np.ndarray) -> np.ndarray:
+        """(K, 6) [vehicle, load] positions [m] of OCP states xs : (K, nx)."""
+        if self.key.integrator == "vi":
+            return np.array(xs[:, :NQ])
+        return cartesian(xs, self.system.cable_length)[0]
+
+    def velocity_trajectory(self, xs, u=None, jacobian: bool = False):
+        """(velocities (K, 6), None): `velocities`, as a Discretization gives them, so that
+        planners.command_constraints evaluates a plan of this OCP (no Jacobian)."""
+        if jacobian:
+            raise ValueError("jacobian: the OCP's velocities have none here")
+        return self.velocities(xs), None
+
     def solve(self, x0, xs_init, us_init, q_ref, v_ref) -> OCPSolution:
         """Solve from x0 (nx,) with the initial guess xs_init (N+1, nx), us_init (N, 3) and
         the references q_ref, v_ref (N+1, 6) at the knots (the control's is the trim)."""
@@ -487,4 +754,14 @@ class GuidanceOCP:
         status = int(solver.solve())
         xs, us = self._io.iterate(np.shape(x0)[0], trim.size)
         iterations = int(np.atleast_1d(solver.get_stats("sqp_iter"))[0])
-        return OCPSolution(xs, us, float(solver.get_cost()), status, iterations)
+        cost, slack = float(solver.get_cost()), 0.0
+        if self.key.constrained:  # the plan's eq. 67 cost is acados' without the slacks'
+            stages, terminal = self._io.slacks(*self._soft_rows)
+
+            def penalty(s):
+                return float(np.sum(SLACK_L1 * s + 0.5 * SLACK_L2 * s * s))
+
+            # acados scales a stage's slack penalty by dt, as its cost, not the end's
+            cost -= self.key.dt * penalty(stages) + penalty(terminal)
+            slack = max(float(stages.max()), float(terminal.max(initial=0.0)))
+        return OCPSolution(xs, us, cost, status, iterations, slack)

@@ -11,12 +11,14 @@ from slung_env.evaluation.cli import main
 QUOTED = {
     ("waypoint_ridge", "vi-ddp"): (0, 1.12, 1.33),
     ("waypoint_ridge", "euler-ddp"): (0, 1.09, 1.30),
+    ("waypoint_ridge", "acados-nmpc"): (0, 1.10, 1.32),
     ("waypoint_ridge", "distilled"): (3, -0.20, -0.01),
     ("waypoint_ridge", "ppo"): (3, -0.31, -0.08),
     ("waypoint_ridge", "damping"): (3, -0.25, -0.19),
     ("waypoint_ridge", "reference"): (3, -0.28, -0.28),
     ("slalom", "vi-ddp"): (0, 1.32, 1.36),
     ("slalom", "euler-ddp"): (0, 1.30, 1.37),
+    ("slalom", "acados-nmpc"): (0, 1.29, 1.36),
     ("slalom", "distilled"): (3, -0.21, -0.13),
     ("slalom", "ppo"): (3, -0.22, -0.02),
     ("slalom", "damping"): (3, -0.29, -0.12),
@@ -29,6 +31,8 @@ SATURATED = {
     ("waypoint_ridge", "euler-ddp"): [0, 0, 0],
     ("slalom", "vi-ddp"): [0, 5, 0],
     ("slalom", "euler-ddp"): [5, 8, 0],
+    ("waypoint_ridge", "acados-nmpc"): [0, 0, 0],
+    ("slalom", "acados-nmpc"): [5, 7, 3],
 }
 
 
@@ -39,7 +43,7 @@ def test_the_obstacles_study_as_the_readme_quotes_it(tmp_path, capsys):
     assert main([*args, "--workers", "2"]) == 0  # collisions are results, not failures
     assert "24 of the study's episodes were ended by the environment" in capsys.readouterr().out
     rows = [json.loads(line) for line in open(out / "episodes.jsonl")]
-    assert len(rows) == 36
+    assert len(rows) == 42
     for (maneuver, controller), (collisions, low, high) in QUOTED.items():
         group = [r for r in rows if r["maneuver"] == maneuver and r["controller"] == controller]
         clearance = [r["min_clearance_m"] for r in group]
