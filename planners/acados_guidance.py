@@ -49,10 +49,16 @@ from planners.acados_ocp import (
     SolverKey,
     acados_available,
 )
-from planners.augmented_lagrangian import ConstraintStack
+from planners.augmented_lagrangian import ALSettings, ConstraintStack
 from planners.command_constraints import CONSTRAINT_NAMES, CommandLimitConstraints
 from planners.cost import TrackingWeights
-from planners.guidance import Plan, RecedingHorizonGuidance, SolveReport, planned_limits
+from planners.guidance import (
+    Plan,
+    RecedingHorizonGuidance,
+    SolveReport,
+    limits_message,
+    planned_limits,
+)
 from planners.obstacle_constraints import ObstacleConstraints
 from slung_env.maneuvers import Pole, Task
 
@@ -65,9 +71,9 @@ ACADOS_STATUS = {
     4: "QP solver failed",
     5: "solver created",
 }
-# [-] or [m]: the largest violation of a returned plan counted as feasible, DDPGuidance's
-# (ALSettings.tolerance): 1e-3 of a squared limit (0.05 % of the limit), 1 mm of clearance
-LIMIT_TOLERANCE = 1e-3
+# [-] or [m]: the largest violation of a returned plan counted as feasible, DDPGuidance's:
+# 1e-3 of a squared limit (0.05 % of the limit), 1 mm of clearance
+LIMIT_TOLERANCE = ALSettings().tolerance
 
 
 class AcadosGuidance(RecedingHorizonGuidance):
@@ -187,14 +193,9 @@ class AcadosGuidance(RecedingHorizonGuidance):
         knot, which = np.unravel_index(int(np.argmax(g)), g.shape)
         violation = max(0.0, float(g[knot, which]))
         feasible = violation <= LIMIT_TOLERANCE
-        name = constraints.names[which]
-        if feasible:
-            message = ""
-        elif constraints.units[which] == "m":
-            message = f"{name} short by {violation:.3g} m at knot {knot}"
-        else:
-            message = (f"{name} above its limit by {100 * violation:.2g} % (of the squared "
-                       f"limit) at knot {knot}")  # fmt: skip
+        message = "" if feasible else limits_message(
+            constraints.names[which], constraints.units[which], violation, int(knot)
+        )  # fmt: skip
         return {"plan_limits_ok": feasible, "plan_limits_violation": violation,
                 "plan_limits_message": message}  # fmt: skip
 

@@ -65,9 +65,8 @@ class CommandLimitConstraints:
         if speeds.ndim != 1 or not np.all(np.isfinite(speeds) & (speeds > 0)):
             raise ValueError(f"speed: must be a finite number > 0 or (K+1,) of them, got {speed!r}")
         self.speeds = speeds
-        self.limits = np.array(
+        self.accelerations = np.array(
             [
-                speeds.min(),
                 positive("horizontal_acceleration", horizontal_acceleration),
                 positive("vertical_acceleration", vertical_acceleration),
             ]
@@ -87,7 +86,7 @@ class CommandLimitConstraints:
         """g : (K+1, m) of the window xs : (K+1, nx), us : (K, nu)."""
         vs, _ = self.model.velocity_trajectory(xs, self.velocity_input, jacobian=False)
         g = np.empty((vs.shape[0], len(CONSTRAINT_NAMES)))
-        _limit_values(vs, self.model.dt, self._speeds_squared(vs.shape[0]), self.limits, g)
+        _limit_values(vs, self.model.dt, self._speeds_squared(vs.shape[0]), self.accelerations, g)
         return g if self.size == len(CONSTRAINT_NAMES) else g[:, self._columns]
 
     def jacobians(self, xs, us, As, Bs, knots, which) -> tuple[np.ndarray, np.ndarray]:
@@ -97,7 +96,7 @@ class CommandLimitConstraints:
         which = self._columns[which]
         vs, J = self.model.velocity_trajectory(xs, self.velocity_input, jacobian=True)
         v, Jv, dt = vs[:, :3], J[:, :3, :], self.model.dt
-        s2, (h2, z2) = self._speeds_squared(vs.shape[0]), self.limits[1:] ** 2
+        s2, (h2, z2) = self._speeds_squared(vs.shape[0]), self.accelerations**2
         gx = np.zeros((len(knots), Jv.shape[2]))
         gu = np.zeros((len(knots), Bs.shape[2]))
         n = Bs.shape[0]
@@ -121,11 +120,11 @@ class CommandLimitConstraints:
 
 
 @njit(cache=True)
-def _limit_values(vs, dt, s2, limits, g):
+def _limit_values(vs, dt, s2, accelerations, g):
     """g (K+1, 3) of the module docstring from the velocities vs (K+1, nq) [m/s], with the
-    squared speed limit s2 (K+1,) of each row."""
+    squared speed limit s2 (K+1,) of each row and the acceleration limits (2,) [m/s^2]."""
     n = vs.shape[0] - 1
-    h2, z2 = limits[1] ** 2, limits[2] ** 2
+    h2, z2 = accelerations[0] ** 2, accelerations[1] ** 2
     g[n, 1] = -1.0
     g[n, 2] = -1.0
     for k in range(n + 1):

@@ -99,6 +99,17 @@ SPEED_MARGIN = 0.95
 HELD_AHEAD = 2.0
 
 
+def limits_message(
+    name: str, unit: str, violation: float, knot: int, held: float | None = None
+) -> str:
+    """The planners' `plan_limits_message`: which constraint, by how much, at which knot (and
+    the tolerance `held` it was held to, if not the outer loop's)."""
+    where = f"at knot {knot}" + ("" if held is None else f" (held to {held:g})")
+    if unit == "m":
+        return f"{name} short by {violation:.3g} m {where}"
+    return f"{name} above its limit by {100 * violation:.2g} % (of the squared limit) {where}"
+
+
 def planned_limits(limits: CommandLimits) -> np.ndarray:
     """(3,) the speed [m/s] and horizontal and vertical acceleration [m/s^2] planned to."""
     return np.array(
@@ -516,23 +527,11 @@ class DDPGuidance(RecedingHorizonGuidance):
             multipliers = constrained.multipliers
             knot, which = constrained.worst
             near = self.limit_settings.near_knots
-            where = f"at knot {knot}" + (
-                ""
-                if near is None or knot < near
-                else f" (held to {self.limit_settings.far_tolerance:g})"
-            )
-            if constrained.feasible:
-                message = ""
-            elif problem.constraint_units[which] == "m":
-                message = (
-                    f"{problem.constraint_names[which]} short by {constrained.violation:.3g} m "
-                    f"{where}"
-                )
-            else:
-                message = (
-                    f"{problem.constraint_names[which]} above its limit by "
-                    f"{100 * constrained.violation:.2g} % (of the squared limit) {where}"
-                )
+            held = None if near is None or knot < near else self.limit_settings.far_tolerance
+            message = "" if constrained.feasible else limits_message(
+                problem.constraint_names[which], problem.constraint_units[which],
+                constrained.violation, knot, held,
+            )  # fmt: skip
             diagnostics.update(
                 plan_limits_ok=constrained.feasible,
                 plan_limits_violation=constrained.violation,

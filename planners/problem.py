@@ -323,15 +323,17 @@ class ShootingProblem:
                     raise ValueError(f"constraints: {name!r} comes in two units")
         self.constraint_names, self.constraint_units = tuple(names), tuple(units)
         self.constraint_size = len(names)
-        self._constraint_runs = [
-            (a, b, s, np.array([names.index(name) for name in s.names], dtype=np.int64))
-            for a, b, s in runs
-        ]
+        self._constraint_runs = []  # (start, stop, set, its columns in g, g's in its or -1)
+        for a, b, s in runs:
+            columns = np.array([names.index(name) for name in s.names], dtype=np.int64)
+            local = np.full(len(names), -1, dtype=np.int64)
+            local[columns] = np.arange(columns.size)
+            self._constraint_runs.append((a, b, s, columns, local))
 
     def constraints(self, xs, us) -> np.ndarray:
         """g : (N+1, m) in `constraint_names`' columns, -1 where a knot's model has none."""
         g = np.full((self.horizon + 1, self.constraint_size), -1.0)
-        for a, b, s, columns in self._constraint_runs:
+        for a, b, s, columns, _ in self._constraint_runs:
             values = s.evaluate(xs[a : b + 1], us[a:b])
             g[a:b, columns] = values[: b - a]
         return g
@@ -341,9 +343,7 @@ class ShootingProblem:
         zero at the knot N's dg/du."""
         gx = np.zeros((len(knots), self.nx))
         gu = np.zeros((len(knots), self.nu))
-        for a, b, s, columns in self._constraint_runs:
-            local = np.full(self.constraint_size, -1, dtype=np.int64)
-            local[columns] = np.arange(columns.size)
+        for a, b, s, _, local in self._constraint_runs:
             mine = (knots >= a) & (knots < b) & (local[which] >= 0)
             if mine.any():
                 gx[mine], gu[mine] = s.jacobians(

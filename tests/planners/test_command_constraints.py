@@ -114,6 +114,17 @@ def test_the_speed_limit_is_what_the_vehicle_can_slow_to():
     assert np.all(reachable_speed_limits(2.0, 0.8, 0.5, 0.1, 1.0, 30) == 2.0)
 
 
+def test_the_limits_message_names_the_constraint_the_amount_and_the_knot():
+    from planners.guidance import limits_message
+
+    assert limits_message("speed", "of the squared limit", 0.0016, 1) == (
+        "speed above its limit by 0.16 % (of the squared limit) at knot 1"
+    )
+    assert limits_message("vehicle clearance", "m", 0.0421, 57, 0.03) == (
+        "vehicle clearance short by 0.0421 m at knot 57 (held to 0.03)"
+    )
+
+
 def test_bad_limits_are_refused():
     model = MidpointVI(SlungLoadPointMass(), 0.1)
     with pytest.raises(ValueError, match="horizontal_acceleration: must be"):
