@@ -354,6 +354,11 @@ def train(
         if config.normalize:
             env = VecNormalize(env, norm_obs=True, norm_reward=True, gamma=config.gamma)
         model = _algorithm(config, env, run)
+    if not config.tensorboard:
+        # SB3's default logger makes an empty SB3-<time> folder in the temp directory per learn()
+        from stable_baselines3.common.logger import Logger
+
+        model.set_logger(Logger(folder=None, output_formats=[]))
     done = model.num_timesteps
     every = config.checkpoint_every
     if resuming:

@@ -63,9 +63,14 @@ def test_bad_backend():
         TrainConfig(vector_backend="subprocess")
 
 
-def test_a_two_env_run_in_one_process_resumes_and_may_change_the_backend(tmp_path):
+def test_a_two_env_run_in_one_process_resumes_and_may_change_the_backend(tmp_path, monkeypatch):
+    import tempfile
+
     from stable_baselines3 import PPO
 
+    scratch = tmp_path / "tmp"  # where SB3's default logger would leave an SB3-<time> folder
+    scratch.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(scratch))
     args = ["--out", str(tmp_path), "--num-envs", "2", "--n-steps", "32", "--maneuvers", "hover"]
     args += ["--eval-every", "10000", "--checkpoint-every", "64"]  # evaluation: test_ppo.py
     assert train_main([*args, "--timesteps", "128", "--vector-backend", "sync"]) == 0
@@ -76,3 +81,4 @@ def test_a_two_env_run_in_one_process_resumes_and_may_change_the_backend(tmp_pat
     assert train_main([*args, "--timesteps", "256", "--vector-backend", "native"]) == 0
     assert PPO.load(tmp_path / "model.zip", device="cpu").num_timesteps == 256
     assert json.loads((tmp_path / "config.json").read_text())["vector_backend"] == "native"
+    assert list(scratch.glob("SB3-*")) == []  # neither the fresh nor the resumed run left one
