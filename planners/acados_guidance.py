@@ -14,17 +14,19 @@ controllers' does (`wind_model`, `RecedingHorizonGuidance`): the drag coefficien
 velocity are runtime parameters of the compiled solver, set from self.system every cycle.
 
 Constraints (`command_limits`, the task's obstacles; planners.acados_ocp's module docstring):
-the command limits DDPGuidance plans to (`planned_limits`) and the task's poles and walls at its
-clearance are soft nonlinear path constraints of the OCP, their values runtime parameters, so
-one compiled solver per (command limits or not, number of poles, number of walls) serves every
-task. A task without obstacles first solves the unconstrained OCP (today's solver): a plan that
-keeps the limits is flown as it is, bit for bit the unconstrained controller's; only a plan that
-exceeds one (by more than `LIMIT_TOLERANCE`) is solved again, from the same warm start, with the
-constraints. A task with obstacles always solves the constrained OCP. Every constrained cycle
-reports, as DDPGuidance does, `diagnostics["plan_limits_ok"]` (the returned plan's largest
-violation at most 1e-3 of a squared limit or 1 mm), `plan_limits_violation` and
-`plan_limits_message` naming the constraint and the knot, evaluated on the plan by the
-project's own kernels (planners.command_constraints, planners.obstacle_constraints).
+the command limits DDPGuidance plans to (`planned_limits`; the speed's knot by knot what the
+vehicle can slow to when it flies faster, `reachable_speed_limits`, as DDPGuidance's) and the
+task's poles and walls at its clearance are soft nonlinear path constraints of the OCP, their
+values runtime parameters, so one compiled solver per (command limits or not, number of poles,
+number of walls) serves every task. A task without obstacles first solves the unconstrained OCP
+(today's solver): a plan that keeps the limits is flown as it is, bit for bit the unconstrained
+controller's; only a plan that exceeds one (by more than `LIMIT_TOLERANCE`) is solved again,
+from the same warm start, with the constraints. A task with obstacles always solves the
+constrained OCP. Every constrained cycle reports, as DDPGuidance does,
+`diagnostics["plan_limits_ok"]` (the returned plan's largest violation at most 1e-3 of a squared
+limit or 1 mm), `plan_limits_violation` and `plan_limits_message` naming the constraint and the
+knot, evaluated on the plan by the project's own kernels (planners.command_constraints,
+planners.obstacle_constraints).
 
 A solver status other than success (0) is a failed solve: the last good plan is kept and
 `diagnostics["plan_message"]` gives the acados status. Without the extra `.[acados]` the
@@ -50,7 +52,11 @@ from planners.acados_ocp import (
     acados_available,
 )
 from planners.augmented_lagrangian import ALSettings, ConstraintStack
-from planners.command_constraints import CONSTRAINT_NAMES, CommandLimitConstraints
+from planners.command_constraints import (
+    CONSTRAINT_NAMES,
+    CommandLimitConstraints,
+    reachable_speed_limits,
+)
 from planners.cost import TrackingWeights
 from planners.guidance import (
     Plan,
@@ -159,7 +165,6 @@ class AcadosGuidance(RecedingHorizonGuidance):
                                   walls=walls)  # fmt: skip
         self._ocp = self._solver(self.key) if len(task.obstacles) == 0 else None
         self._constrained = self._solver(key) if key.constrained else None
-        self._constraints = None
         for ocp in (self._ocp, self._constrained):
             if ocp is not None:
                 ocp.configure(self.system, self.weights)
@@ -171,18 +176,23 @@ class AcadosGuidance(RecedingHorizonGuidance):
             # the points' margins are the DDP planner's (its radii and allowances)
             obstacles = ObstacleConstraints(task.obstacles, task.clearance, 6, 3)
             self._constrained.set_constraints(limits, obstacles.margin, rows)
-            sets, trim = [], self.system.trim_force  # (the OCP's velocities take no input)
-            if self.command_limits:
-                # the plan's velocities are the OCP's (`GuidanceOCP.velocity_trajectory`)
-                sets.append(CommandLimitConstraints(self._constrained, *limits, trim))
-            if len(task.obstacles):
-                sets.append(obstacles)
-            self._constraints = ConstraintStack(*sets)
+            self._limits = limits
+            self._obstacle_set = obstacles if len(task.obstacles) else None
 
-    def _limits_report(self, ocp: GuidanceOCP, xs: np.ndarray) -> dict[str, Any]:
-        """DDPGuidance's diagnostics of the plan xs (N+1, nx): the largest violation, which
-        constraint and knot, against LIMIT_TOLERANCE."""
-        constraints = self._constraints
+    def _constraint_stack(self, speeds: np.ndarray) -> ConstraintStack:
+        """The plan's constraints as DDPGuidance's, the speed limits (N+1,) [m/s] per knot."""
+        sets, trim = [], self.system.trim_force  # (the OCP's velocities take no input)
+        if self.command_limits:
+            # the plan's velocities are the OCP's (`GuidanceOCP.velocity_trajectory`)
+            sets.append(CommandLimitConstraints(self._constrained, speeds, *self._limits[1:], trim))
+        if self._obstacle_set is not None:
+            sets.append(self._obstacle_set)
+        return ConstraintStack(*sets)
+
+    def _limits_report(self, ocp: GuidanceOCP, xs: np.ndarray, speeds) -> dict[str, Any]:
+        """DDPGuidance's diagnostics of the plan xs (N+1, nx) with the speed limits (N+1,)
+        [m/s]: the largest violation, which constraint and knot, against LIMIT_TOLERANCE."""
+        constraints = self._constraint_stack(speeds)
         configurations = ocp.configurations(xs)  # the obstacles' kernels take Cartesian q
         g = np.hstack([
             s.evaluate(xs if isinstance(s, CommandLimitConstraints) else configurations, None)
@@ -217,12 +227,20 @@ class AcadosGuidance(RecedingHorizonGuidance):
         solution = ocp.solve(x0, xs, us, q_ref, v_ref)
         diagnostics: dict[str, Any] = {"acados_status": solution.status}
         if self._constrained is not None:
-            limits = self._limits_report(ocp, solution.xs)
+            # as DDPGuidance's: when the vehicle flies faster than the planned speed, knot k's
+            # limit is what it can slow to (`reachable_speed_limits`)
+            speed, horizontal, vertical = self._limits
+            reachable = reachable_speed_limits(
+                speed, horizontal, vertical, self.dt, float(np.linalg.norm(v[:3])), n
+            )
+            speeds = np.concatenate([[speed], reachable])
+            self._constrained.set_speed_limits(speeds)
+            limits = self._limits_report(ocp, solution.xs, speeds)
             if ocp is not self._constrained and not limits["plan_limits_ok"]:
                 # the free plan exceeds a limit: solve again with the constraints
                 ocp = self._constrained
                 solution = ocp.solve(x0, xs, us, q_ref, v_ref)
-                limits = self._limits_report(ocp, solution.xs)
+                limits = self._limits_report(ocp, solution.xs, speeds)
             diagnostics.update(limits, acados_status=solution.status,
                                plan_limits_slack=solution.slack,
                                plan_constrained=ocp is self._constrained)  # fmt: skip

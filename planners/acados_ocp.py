@@ -54,8 +54,9 @@ The masses, the cable length, gravity, the drag coefficient and the air velocity
 parameters (`PARAMETERS`, set per solve from the controller's model, whose air velocity follows
 the wind estimate), and the weights and references are set per solve: one compiled solver
 serves every task and every wind. Solvers are generated and compiled once per (integrator, N,
-dt, alpha, nlp solver) and model form (`MODEL_FORM`, in the digest, so a solver of an older
-form is never loaded) into a cache directory (`SLUNG_ACADOS_CACHE`, default
+dt, alpha, nlp solver), model form (`MODEL_FORM`, in the digest, so a solver of an older
+form is never loaded) and acados installation (its version and location: a solver loads the
+libraries it was built against) into a cache directory (`SLUNG_ACADOS_CACHE`, default
 ~/.cache/slung-load-benchmark/acados), under a file lock, so parallel workers build it once.
 """
 
@@ -404,12 +405,18 @@ class SolverKey:
 
 
 def _acados_version() -> str:
+    """acados' version and where it is installed: a generated solver loads acados' libraries
+    from the installation it was built against, so a cache shared by several environments (a
+    CI's fresh venvs) must not hand one's solver to another whose libraries are elsewhere (or
+    deleted, as CI's are)."""
     from importlib.metadata import PackageNotFoundError, version
 
+    spec = importlib.util.find_spec("acados")
+    where = "" if spec is None or spec.origin is None else f" {Path(spec.origin).parent}"
     try:
-        return version("comma-deps-acados")
+        return version("comma-deps-acados") + where
     except PackageNotFoundError:
-        return "unknown"
+        return "unknown" + where
 
 
 def cache_directory() -> Path:
@@ -613,10 +620,13 @@ class StageArrays:
         self._rows(self._cost_set, self._in, b"yref", terminal, first=self.knots)
 
     def set_parameters(self, values: np.ndarray) -> None:
-        """The model's runtime parameters (`PARAMETERS`), the same at every knot 0 .. N."""
+        """The runtime parameters: (P,) the same at every knot 0 .. N, or (N+1, P) one row a
+        knot."""
         values = np.ascontiguousarray(values, dtype=np.float64)
+        rows = np.broadcast_to(values, (self.knots + 1, values.shape[-1]))
         for k in range(self.knots + 1):
-            status = self._params_set(self._capsule, k, values.ctypes.data, values.size)
+            row = np.ascontiguousarray(rows[k])
+            status = self._params_set(self._capsule, k, row.ctypes.data, row.size)
             if status != 0:
                 raise RuntimeError(f"acados refused the parameters at knot {k} (status {status})")
 
@@ -661,6 +671,7 @@ class GuidanceOCP:
         self.system = None
         self._parameters = None
         self._constraint_parameters = constraint_parameters(key)  # none acting until set
+        self._speeds = None  # (N+1,) per-knot speed limits [m/s] (set_speed_limits)
         if key.constrained:  # knot 0 is the measured state: only its accelerations act
             names = constraint_names(key)
             self._soft_rows = (len(names), len(names) - 2 * key.command_limits)
@@ -681,11 +692,34 @@ class GuidanceOCP:
         if not key.constrained:
             raise ValueError("set_constraints: this solver has no constraints")
         self._constraint_parameters = constraint_parameters(key, limits, margins, rows)
+        self._speeds = None
+        if self.system is not None:
+            self._write_parameters(parameters(self.system))
+
+    def set_speed_limits(self, speeds) -> None:
+        """Per-knot speed limits (N+1,) [m/s] from the next solve on (knot 0's row does not act:
+        the measured state), e.g. `reachable_speed_limits`; None: set_constraints' one limit."""
+        if not self.key.constrained:
+            raise ValueError("set_speed_limits: this solver has no constraints")
+        if speeds is not None:
+            speeds = np.asarray(speeds, dtype=np.float64)
+            shape = (self.key.knots + 1,)
+            if speeds.shape != shape or not np.all(np.isfinite(speeds) & (speeds > 0)):
+                raise ValueError(
+                    f"speeds: expected ({self.key.knots + 1},) finite limits > 0 [m/s], got "
+                    f"shape {speeds.shape}"
+                )
+            if not self.key.command_limits:
+                speeds = None  # no speed row acts
+        self._speeds = speeds
         if self.system is not None:
             self._write_parameters(parameters(self.system))
 
     def _write_parameters(self, model_values: np.ndarray) -> None:
         values = np.concatenate([model_values, self._constraint_parameters])
+        if self.key.constrained and self._speeds is not None:
+            values = np.tile(values, (self.key.knots + 1, 1))
+            values[:, model_values.size + LIMIT_PARAMETERS.index("speed_limit")] = self._speeds
         if self._parameters is None or not np.array_equal(values, self._parameters):
             self._io.set_parameters(values)
             self._parameters = values

@@ -28,7 +28,7 @@ The DDP solves a `PenalizedProblem`: the problem with phi added to its cost.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -53,6 +53,13 @@ class ALSettings:
     near_knots: int | None = None  # knots 0 .. near_knots-1 held to `tolerance` (None: all)
     # [-] the rest's: re-planned every cycle before they are flown (planners.guidance)
     far_tolerance: float = 3e-2
+    # [-] an inner solve that starts with its penalty active stops also when the expected
+    # decrease is below this fraction of its cost (DDPSettings.relative_decrease; ALTRO's
+    # looser intermediate cost tolerance): on the slalom the DDP's steps past the first one or
+    # two shrink about 2x an iteration at 1e-6-1e-4 of the cost; cutting them flies the
+    # slalom (guidance model) for 0.08 % more closed-loop cost, the same clearance, in 0.7x
+    # the median cycle (1e-5: 0.92x)
+    inner_decrease: float = 1e-4
 
     def __post_init__(self) -> None:
         if not (isinstance(self.max_outer, int | np.integer) and self.max_outer >= 1):
@@ -72,6 +79,10 @@ class ALSettings:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > low):
                 raise ValueError(f"{name}: must be a finite number > {low:g}, got {value!r}")
+        if not (np.isfinite(self.inner_decrease) and self.inner_decrease >= 0):
+            raise ValueError(
+                f"inner_decrease: must be a finite number >= 0, got {self.inner_decrease!r}"
+            )
         if not (0.0 < self.progress < 1.0):
             raise ValueError(f"progress: must lie in (0, 1), got {self.progress!r}")
         if not (np.isfinite(self.penalty_max) and self.penalty_max >= self.penalty_initial):
@@ -104,7 +115,8 @@ class PenalizedProblem:
     def constraints(self, xs, us) -> np.ndarray:
         """The problem's g (N+1, m), kept for the last trajectory asked about: the DDP expands
         the cost around the trajectory its line search accepted, the same arrays."""
-        if self._last is None or self._last[0] is not xs or self._last[1] is not us:
+        last = self._last  # by value: the DDP copies the controls it is given
+        if last is None or not (_same(last[0], xs) and _same(last[1], us)):
             self._last = (xs, us, self.problem.constraints(xs, us))
         return self._last[2]
 
@@ -130,6 +142,10 @@ class PenalizedProblem:
         np.add.at(luu, k, rho * gu[:, :, None] * gu[:, None, :])
         np.add.at(lux, k, rho * gu[:, :, None] * gx_k[:, None, :])
         return CostDerivatives(lx=lx, lu=lu, lxx=lxx, luu=luu, lux=lux)
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> bool:
+    return a is b or np.array_equal(a, b)
 
 
 class ConstraintStack:
@@ -190,6 +206,7 @@ class ALResult:
     worst: tuple[int, int]  # (knot, constraint index)
     outer_iterations: int
     feasible: bool
+    inner_iterations: int = 0  # DDP iterations over all the outer solves
 
 
 def solve_constrained(
@@ -217,12 +234,19 @@ def solve_constrained(
     tolerance = np.full((n + 1, 1), settings.tolerance)
     if settings.near_knots is not None:
         tolerance[settings.near_knots :] = settings.far_tolerance
-    us, xs, outer, previous = us_init, None, 0, np.inf
+    us, xs, outer, previous, inner_iterations = us_init, None, 0, np.inf, 0
+    inner = replace(ddp_settings, relative_decrease=settings.inner_decrease)
     while True:
         outer += 1
         penalized = PenalizedProblem(problem, lam, rho)
-        result = DDP(penalized, ddp_settings, control_bounds).solve(us, xs)
-        xs, us = result.xs, result.us
+        if xs is None and control_bounds is None and np.shape(us) == (n, problem.nu):
+            us = np.array(us, dtype=float)
+            xs = problem.rollout(us)  # the DDP's own first rollout, here to tell `active`
+        # a solve that starts inactive keeps the absolute rule: a plan that never reaches a
+        # limit is the unconstrained one, bit for bit
+        active = xs is not None and bool(np.any(lam + rho * penalized.constraints(xs, us) > 0))
+        result = DDP(penalized, inner if active else ddp_settings, control_bounds).solve(us, xs)
+        xs, us, inner_iterations = result.xs, result.us, inner_iterations + result.iterations
         g = penalized.constraints(xs, us)
         lam = np.maximum(0.0, lam + rho * g)
         excess = max(0.0, float((g / tolerance).max()))  # the worst violation / its tolerance
@@ -241,4 +265,5 @@ def solve_constrained(
         worst=(int(worst[0]), int(worst[1])),
         outer_iterations=outer,
         feasible=excess <= 1.0,
+        inner_iterations=inner_iterations,
     )

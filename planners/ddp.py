@@ -53,6 +53,9 @@ class DDPSettings:
 
     max_iterations: int = 5  # DDP iterations per call; Sec. 6.1 ("a maximum of 5 iterations")
     min_expected_decrease: float = 1e-6  # stop when -D < this [cost units]; Sec. 6.1
+    # [-] stop also when -D < this fraction of the cost (0: the paper's absolute rule alone);
+    # the augmented Lagrangian's inner solves use it (planners.augmented_lagrangian)
+    relative_decrease: float = 0.0
     armijo_kappa: float = 1e-5  # sufficient-decrease fraction; Sec. 6.1
     armijo_beta: float = 0.7  # step-length factor; Sec. 6.1
     max_line_search: int = 15  # Armijo tries before the cycle ends with the nominal; Sec. 6.1
@@ -68,6 +71,7 @@ class DDPSettings:
                 raise ValueError(f"{name}: must be an integer >= 1, got {value!r}")
         checks = {
             "min_expected_decrease": self.min_expected_decrease >= 0,
+            "relative_decrease": self.relative_decrease >= 0,
             "armijo_kappa": 0 < self.armijo_kappa < 1,
             "armijo_beta": 0 < self.armijo_beta < 1,
             "regularization_min": self.regularization_min > 0,
@@ -76,6 +80,7 @@ class DDPSettings:
         }
         ranges = {
             "min_expected_decrease": ">= 0",
+            "relative_decrease": ">= 0",
             "armijo_kappa": "in (0, 1)",
             "armijo_beta": "in (0, 1)",
             "regularization_min": "> 0",
@@ -274,7 +279,7 @@ class DDP:
             result.k, result.K = k, K
             _, dus, first_order = _expected_improvement(As, Bs, k, K, d.lx, d.lu, us, *box)
             result.iterations += 1
-            if -first_order < s.min_expected_decrease:
+            if -first_order < max(s.min_expected_decrease, s.relative_decrease * abs(cost)):
                 result.stop_reason = "expected_decrease"
                 clock["line_search"] += time.perf_counter() - t3
                 break

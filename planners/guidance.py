@@ -524,6 +524,7 @@ class DDPGuidance(RecedingHorizonGuidance):
                 multipliers=None if self.plan is None else self.plan.shifted_multipliers(t),
             )
             result, plan_cost = constrained.ddp, constrained.cost
+            iterations = constrained.inner_iterations
             multipliers = constrained.multipliers
             knot, which = constrained.worst
             near = self.limit_settings.near_knots
@@ -540,7 +541,7 @@ class DDPGuidance(RecedingHorizonGuidance):
             )
         else:
             result = DDP(problem, self.ddp_settings).solve(us_init)
-            plan_cost = result.cost
+            plan_cost, iterations = result.cost, result.iterations
         velocities, _ = model.velocity_trajectory(result.xs, trim, jacobian=False)
         plan = Plan(t, self.dt, result.xs, result.us, velocities, plan_cost, multipliers)
         if result.success:
@@ -553,7 +554,7 @@ class DDPGuidance(RecedingHorizonGuidance):
         report = SolveReport(
             success=result.success,
             cost=plan_cost,
-            iterations=result.iterations,
+            iterations=iterations,  # the DDP's, over all outer solves
             diagnostics=diagnostics,
         )
         return plan, report

@@ -223,6 +223,17 @@ def test_the_solver_digest_carries_the_model_form(monkeypatch):
     monkeypatch.setattr(acados_ocp, "MODEL_FORM", "another form")
     assert key.digest() != before
     assert acados_ocp.PARAMETERS[4:] == ("load_drag", "w_x", "w_y")
+    # and the installation's location: a solver built in one venv loads that venv's acados
+    # libraries, so another venv (CI makes and deletes one a run) must build its own
+    import importlib.util
+
+    monkeypatch.undo()
+    spec = importlib.util.find_spec("acados")
+    moved = type(spec)(spec.name, spec.loader, origin="/elsewhere/acados/__init__.py")
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: moved)
+    assert key.digest() != before
+    monkeypatch.undo()
+    assert key.digest() == before
     system = windy(SlungLoadPointMass())
     np.testing.assert_array_equal(acados_ocp.parameters(system)[4:], [LOAD_DRAG, 6.0, -3.0])
 

@@ -16,7 +16,7 @@ import pytest
 
 from planners import acados_ocp
 from planners.acados_ocp import GuidanceOCP, SolverKey, constraint_names
-from planners.command_constraints import CommandLimitConstraints
+from planners.command_constraints import CommandLimitConstraints, reachable_speed_limits
 from planners.cost import TrackingWeights, tracking_problem
 from planners.guidance import SPEED_MARGIN, planned_limits
 from planners.obstacle_constraints import LINE_FRACTIONS, VEHICLE_ALLOWANCE, ObstacleConstraints
@@ -288,38 +288,68 @@ def test_the_plan_keeps_the_clearance_the_free_plan_flies_through(maneuver, unti
         assert not terminated and info["clearance"] > 0.0
 
 
-@needs_acados
-@pytest.mark.slow
-def test_a_limit_that_cannot_hold_is_reported_with_its_knot():
-    # the way-point in flight at 8 s (1.8 m/s), then the planned speed cut to 0.5 m/s: knot 1
-    # cannot slow down that much within the acceleration limit (0.45 m/s a knot), so the soft
-    # constraints give the least violating plan (trading speed against acceleration), flown,
-    # with the diagnostics naming the worst constraint and its knot
+def waypoint_in_flight():
+    """acados-nmpc flying the way-point (true state) at 8 s: (controller, task, obs, info)."""
     env = SlungLoadEnv("waypoint", observation_mode="true", duration=9.0)
     controller = make_controller("acados-nmpc")
-    task, obs, info = fly(controller, env, 8.0)
+    return controller, *fly(controller, env, 8.0)
+
+
+@needs_acados
+@pytest.mark.slow
+def test_a_speed_cut_below_the_flown_one_is_planned_as_what_the_vehicle_can_slow_to():
+    # the way-point in flight at 8 s (1.8 m/s), then the planned speed cut to 0.5 m/s: as
+    # DDPGuidance's, knot k's limit becomes what the vehicle can slow to by then
+    # (reachable_speed_limits), so speed and acceleration hold together, where a flat 0.5 m/s
+    # at knot 1 could not (0.37 m/s a knot at the smaller acceleration limit)
+    controller, task, obs, info = waypoint_in_flight()
     d = controller.diagnostics
     assert d["plan_limits_ok"] and not d["plan_constrained"]  # the free plan kept the limits
-    assert d["plan_limits_violation"] == 0.0
     slow = dataclasses.replace(task.command_limits, speed=0.5 / SPEED_MARGIN)
     assert isinstance(slow, CommandLimits)
     controller.reset(dataclasses.replace(task, command_limits=slow), obs, info)
-    for _ in range(5):  # RTI from the trim: a few iterations on the same state
+    for _ in range(6):  # RTI from the trim: a few iterations on the same state
+        controller.act(obs, info)
+    d = controller.diagnostics
+    assert d["plan_ok"] and d["plan_constrained"] and d["plan_limits_ok"], d
+    plan, limits = controller.plan, planned_limits(slow)
+    speeds = np.linalg.norm(plan.velocities[:, :3], axis=1)
+    reachable = reachable_speed_limits(*limits, DT, speeds[0], N)
+    assert speeds[0] > 1.7 and speeds[1] > 1.2 * limits[0]  # beyond the flat limit ...
+    assert np.all(speeds[1:] <= reachable * (1 + 1e-3))  # ... within the reachable one
+    # the report's constraint is the plan's: knot 1's speed against its reachable limit
+    g = CommandLimitConstraints(controller._constrained, np.concatenate([[limits[0]], reachable]),
+                                *limits[1:], np.zeros(3)).evaluate(plan.xs, plan.us)  # fmt: skip
+    assert g[1:].max() <= 1e-3 and d["plan_limits_violation"] == max(0.0, g[1:].max())
+
+
+@needs_acados
+@pytest.mark.slow
+def test_a_limit_that_cannot_hold_is_reported_with_its_knot():
+    # the way-point in flight at 8 s, then a pole put 0.5 m beside the load's bounding sphere:
+    # the load cannot keep its 1 m clearance by knot 1 (it would move 0.5 m sideways in
+    # 0.1 s), nor the vehicle above it its 3 m (radius, allowance, clearance), so the soft
+    # constraints give the least violating plan, flown, with the diagnostics naming the worst
+    # constraint (measured: the vehicle's, 0.95 m short) and its knot
+    controller, task, obs, info = waypoint_in_flight()
+    q, _ = acados_ocp.cartesian(controller.plan.xs, task.cable_length)
+    load, along = q[1, 3:5], controller.plan.velocities[1, 3:5]
+    side = np.array([-along[1], along[0]]) / np.linalg.norm(along)
+    radius = 1.5
+    centre = load + side * (LOAD_RADIUS + 0.5 + radius)
+    pole = Obstacles((Pole(tuple(centre), radius, 60.0, "pole"),))
+    controller.reset(dataclasses.replace(task, obstacles=pole), obs, info)
+    for _ in range(6):
         controller.act(obs, info)
     d = controller.diagnostics
     assert d["plan_ok"] and d["plan_constrained"] and not d["plan_limits_ok"], d
     assert d["plan_limits_slack"] > 0.1
-    match = re.fullmatch(r"(\w+) above its limit by [\d.e+]+ % \(of the squared limit\) at knot "
-                         r"(\d+)", d["plan_limits_message"])  # fmt: skip
+    match = re.fullmatch(r"(.+) short by ([\d.e+-]+) m at knot (\d+)", d["plan_limits_message"])
     assert match, d["plan_limits_message"]
-    plan, limits = controller.plan, planned_limits(slow)
-    g = CommandLimitConstraints(controller._constrained, *limits, np.zeros(3)).evaluate(
-        plan.xs, plan.us
-    )
-    g[0, 0] = -1.0  # knot 0's speed is the measured state's, not the plan's
-    which = ("speed", "horizontal_acceleration", "vertical_acceleration").index(match[1])
-    assert g[int(match[2]), which] == pytest.approx(d["plan_limits_violation"], rel=1e-12)
-    assert d["plan_limits_violation"] == pytest.approx(g.max(), rel=1e-12) and g.max() > 0.5
+    assert match[1] in ("vehicle clearance", "load clearance"), d["plan_limits_message"]
+    assert 1 <= int(match[3]) <= 3, d["plan_limits_message"]
+    assert float(match[2]) == pytest.approx(d["plan_limits_violation"], rel=1e-2)
+    assert d["plan_limits_violation"] > 0.1
 
 
 @needs_acados

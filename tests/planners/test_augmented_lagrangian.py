@@ -10,6 +10,8 @@ terminates at the KKT point), and U = -H^-1 (g + G' lambda).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -30,8 +32,10 @@ from tests.planners.test_ddp import (
 N = 20
 EXACT = DDPSettings(max_iterations=50, min_expected_decrease=1e-14)
 # tolerance: 3e-11, above the round-off floor of a solve at rho = 1e9 (seed 3314552 stalls at
-# 1.9e-11 however many outer solves it gets)
-TIGHT = ALSettings(max_outer=40, penalty_initial=10.0, penalty_max=1e9, tolerance=3e-11)
+# 1.9e-11 however many outer solves it gets); the inner solves exact (no relative stop)
+TIGHT = ALSettings(
+    max_outer=40, penalty_initial=10.0, penalty_max=1e9, tolerance=3e-11, inner_decrease=0.0
+)
 
 
 class KnotBound:
@@ -185,8 +189,8 @@ def test_far_knots_are_held_to_their_own_tolerance():
     problem = bound_problem(model, cost, x0, N, c, float(np.quantile(free[1:] @ c, 0.6)))
     g_free = problem.constraints(free, np.zeros((N, 2)))
     assert g_free[:8].max() > 1.0 and g_free[8:].max() > 1.0
-    whole = ALSettings(tolerance=1e-6, max_outer=30)
-    near = ALSettings(tolerance=1e-6, max_outer=30, near_knots=8, far_tolerance=5e-2)
+    whole = ALSettings(tolerance=1e-6, max_outer=30, inner_decrease=0.0)  # exact inner solves
+    near = replace(whole, near_knots=8, far_tolerance=5e-2)
     tight = solve_constrained(problem, np.zeros((N, 2)), EXACT, whole)
     loose = solve_constrained(problem, np.zeros((N, 2)), EXACT, near)
     g = problem.constraints(loose.ddp.xs, loose.ddp.us)
@@ -207,6 +211,8 @@ def test_bad_settings_and_multipliers_are_refused():
         ALSettings(near_knots=0)
     with pytest.raises(ValueError, match="far_tolerance: must be a finite number > 0"):
         ALSettings(far_tolerance=-1.0)
+    with pytest.raises(ValueError, match="inner_decrease: must be a finite number >= 0"):
+        ALSettings(inner_decrease=float("inf"))
     rng = np.random.default_rng(0)
     model, cost = random_lq_problem(rng)
     problem = bound_problem(model, cost, np.zeros(model.nx), N, np.ones(model.nx), 1.0)

@@ -323,6 +323,26 @@ def test_hanging_load_at_rest_costs_nothing_beyond_the_reference():
         assert result.stop_reason == "expected_decrease" and result.iterations == 1
 
 
+def test_the_relative_stop_cuts_the_same_iterations_short():
+    # the relative rule stops the same iterates earlier: its costs are the absolute run's
+    # first ones bit for bit, and it stops at the first expansion whose -D falls below the
+    # fraction of the cost (where the absolute run's next step decreases it by less)
+    problem, us0 = hover_problem(MidpointVI(SLUNG, 0.1))
+    exact = DDP(problem, DDPSettings(max_iterations=30)).solve(us0)
+    fraction = 1e-5
+    short = DDP(problem, DDPSettings(max_iterations=30, relative_decrease=fraction)).solve(us0)
+    stopped = len(short.costs)
+    assert short.stop_reason == "expected_decrease" and stopped < len(exact.costs)
+    assert short.costs == exact.costs[:stopped]
+    # every step taken had -D (at its full step) above the fraction of the cost it left
+    for i, step in enumerate(short.steps):
+        assert short.expected_decrease[i] / step >= fraction * short.costs[i]
+    # the rest of the absolute run buys less than the fraction of the cost (its -D was below)
+    assert exact.costs[stopped - 1] - exact.cost < fraction * short.cost
+    with pytest.raises(ValueError, match="relative_decrease: must be >= 0"):
+        DDPSettings(relative_decrease=-1e-5)
+
+
 def test_bad_settings_and_shapes():
     with pytest.raises(ValueError, match="max_iterations"):
         DDPSettings(max_iterations=0)

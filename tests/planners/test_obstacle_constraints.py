@@ -155,6 +155,17 @@ def test_the_plan_goes_around_a_pole_the_free_plan_goes_through():
     # (within 1.5 m at the horizon's end: the vehicle keeps 3 m from the face, its allowance
     # included, measured 1.006 m)
     assert np.linalg.norm(xs[-1, 3:5] - goal[3:5]) < 1.5
+    # the inner solves' relative stop (ALSettings.inner_decrease, 1e-4 of the cost): without
+    # it 109 DDP iterations instead of 44 for a plan 1.1e-4 cheaper. The tail it cuts shrinks
+    # about 2x an iteration, each step taking about -D / 2, so it sums to about the -D it
+    # stopped at: within 2x the fraction
+    exact = solve_constrained(
+        problem((None, constraints, constraints)), us0, settings_,
+        ALSettings(max_outer=10, inner_decrease=0.0),
+    )  # fmt: skip
+    assert exact.feasible and exact.inner_iterations > 2 * result.inner_iterations
+    fraction = ALSettings().inner_decrease
+    assert exact.cost <= result.cost <= (1 + 2 * fraction) * exact.cost
 
 
 def test_the_guidance_flies_the_slalom_keeping_its_clearance():
@@ -180,8 +191,8 @@ def test_the_guidance_flies_the_slalom_keeping_its_clearance():
 
     guidance._solve = solve_and_count
     trace = run_on_model(guidance, maneuver, duration=25.0)
-    # measured: 142 of 226 active cycles need one outer solve (with the whole horizon held
-    # to 1 mm, 43 of 250 cycles did)
+    # measured: 171 of 226 active cycles need one outer solve (142 with the inner solves run
+    # to the absolute 1e-6; with the whole horizon held to 1 mm, 43 of 250 cycles did)
     counts = Counter(o for o, a in zip(outer, active, strict=True) if a)
     assert sum(counts.values()) > 150  # the poles are in the plans most of the flight
     assert counts[1] > 0.5 * sum(counts.values())

@@ -9,14 +9,14 @@ from slung_env.evaluation.cli import main
 
 # README: collisions of 3 episodes, and the smallest clearance [m] over the seeds (min, max)
 QUOTED = {
-    ("waypoint_ridge", "vi-ddp"): (0, 1.12, 1.33),
-    ("waypoint_ridge", "euler-ddp"): (0, 1.09, 1.30),
+    ("waypoint_ridge", "vi-ddp"): (0, 1.11, 1.34),
+    ("waypoint_ridge", "euler-ddp"): (0, 1.10, 1.30),
     ("waypoint_ridge", "acados-nmpc"): (0, 1.10, 1.32),
     ("waypoint_ridge", "distilled"): (3, -0.20, -0.01),
     ("waypoint_ridge", "ppo"): (3, -0.31, -0.08),
     ("waypoint_ridge", "damping"): (3, -0.25, -0.19),
     ("waypoint_ridge", "reference"): (3, -0.28, -0.28),
-    ("slalom", "vi-ddp"): (0, 1.32, 1.36),
+    ("slalom", "vi-ddp"): (0, 1.31, 1.36),
     ("slalom", "euler-ddp"): (0, 1.30, 1.37),
     ("slalom", "acados-nmpc"): (0, 1.29, 1.36),
     ("slalom", "distilled"): (3, -0.21, -0.13),
@@ -30,7 +30,7 @@ SATURATED = {
     ("waypoint_ridge", "vi-ddp"): [0, 0, 0],
     ("waypoint_ridge", "euler-ddp"): [0, 0, 0],
     ("slalom", "vi-ddp"): [0, 5, 0],
-    ("slalom", "euler-ddp"): [5, 8, 0],
+    ("slalom", "euler-ddp"): [2, 9, 0],
     ("waypoint_ridge", "acados-nmpc"): [0, 0, 0],
     ("slalom", "acados-nmpc"): [5, 7, 3],
 }

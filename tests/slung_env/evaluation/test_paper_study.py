@@ -85,13 +85,13 @@ def test_the_paper_study_through_slung_eval(tmp_path, monkeypatch, capsys):
     # (measured with the planners' drag model: VI 0.264 / 0.265 / 0.270 / 0.276 ft, Euler
     # 0.201 / 0.157 / 0.194 / 0.345 ft: Euler's first-order model happens to fly better at
     # the small spacings, and loses 2.2x of its best by 0.3 s, where the VI stays; fast:
-    # VI 0.677 / 0.651 / 0.710 / 0.757 ft, Euler 0.549 / 0.516 / 0.626 / 0.851 ft, 1.65x;
+    # VI 0.678 / 0.651 / 0.710 / 0.757 ft, Euler 0.549 / 0.516 / 0.626 / 0.851 ft, 1.65x;
     # VI-DDP's speed is then planned to 95 % of the limit, which binds)
     # docs/evaluation.md's table, as printed (the seeded episodes are deterministic)
     printed = {
         ("vi-ddp", "waypoint"): [0.264, 0.265, 0.270, 0.276],
         ("euler-ddp", "waypoint"): [0.201, 0.157, 0.194, 0.345],
-        ("vi-ddp", "waypoint_fast"): [0.677, 0.651, 0.710, 0.757],
+        ("vi-ddp", "waypoint_fast"): [0.678, 0.651, 0.710, 0.757],
         ("euler-ddp", "waypoint_fast"): [0.549, 0.516, 0.626, 0.851],
     }
     for key, figures in printed.items():
