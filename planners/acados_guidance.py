@@ -120,10 +120,12 @@ class AcadosGuidance(RecedingHorizonGuidance):
         max_iterations: int = 50,
         wind_model: bool = True,
         command_limits: bool = True,
+        command_lead: float = 0.0,
     ) -> None:
         if not acados_available():
             raise ImportError(f"controller 'acados-nmpc': {INSTALL_HINT}")
-        super().__init__(horizon=horizon, dt=dt, weights=weights, wind_model=wind_model)
+        super().__init__(horizon=horizon, dt=dt, weights=weights, wind_model=wind_model,
+                         command_lead=command_lead)  # fmt: skip
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator: must be one of {INTEGRATORS}, got {integrator!r}")
         if solver not in NLP_SOLVERS:

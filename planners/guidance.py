@@ -14,6 +14,10 @@
    first knot and the mean acceleration over the first interval (v_1 - v_0) / dt, so a flight
    controller that holds the command with constant acceleration over the period reproduces
    the plan's first interval; converted from the attachment point back to the centre of mass.
+   `command_lead` [s] (0, the paper's, by default) takes the acceleration from the interval
+   that far ahead instead, a feedforward for the flight controller's lag (its realized
+   acceleration follows the commanded about 0.45 s late in the world, measured on training
+   seeds); positions and velocities stay the plan's at t.
 If the solve fails or gives non-finite numbers, the last good plan is kept and evaluated at the
 current time, and `diagnostics["plan_ok"]` says so. An observation unfit to plan from is treated
 the same way, with what was wrong in `diagnostics["plan_message"]`, before any solve:
@@ -144,11 +148,14 @@ class Plan:
     def horizon(self) -> int:
         return self.us.shape[0]
 
-    def vehicle_command(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def vehicle_command(
+        self, t: float, lead: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Attachment-point position, velocity and acceleration (3,) each at time t.
 
-        Linear interpolation of the knots, and the interval's mean acceleration; beyond the
-        horizon the last interval is extrapolated with zero acceleration.
+        Linear interpolation of the knots, and the mean acceleration of the interval holding
+        t + lead [s] >= 0 (`command_lead`; zero past the horizon's end); beyond the horizon the
+        last interval is extrapolated with zero acceleration.
         """
         s = (t - self.t0) / self.dt
         j = int(np.clip(np.floor(s + 1e-9), 0, self.horizon - 1))
@@ -157,7 +164,15 @@ class Plan:
         v0, v1 = self.velocities[j, :3], self.velocities[j + 1, :3]
         if s > self.horizon:
             return x1 + v1 * (t - self.t0 - self.horizon * self.dt), v1, np.zeros(3)
-        return x0 + frac * (x1 - x0), v0 + frac * (v1 - v0), (v1 - v0) / self.dt
+        if lead == 0.0:
+            return x0 + frac * (x1 - x0), v0 + frac * (v1 - v0), (v1 - v0) / self.dt
+        ahead = int(np.clip(np.floor(s + lead / self.dt + 1e-9), 0, self.horizon))
+        acceleration = (
+            np.zeros(3)
+            if ahead == self.horizon
+            else (self.velocities[ahead + 1, :3] - self.velocities[ahead, :3]) / self.dt
+        )
+        return x0 + frac * (x1 - x0), v0 + frac * (v1 - v0), acceleration
 
     def _knots_from(self, t: float, count: int) -> np.ndarray:
         """(count,) indices of this plan's knots at or before t + k dt, k = 0 .. count - 1."""
@@ -233,6 +248,7 @@ class RecedingHorizonGuidance(ControllerBase):
         dt: float = 0.1,
         weights: TrackingWeights | None = None,
         wind_model: bool = True,
+        command_lead: float = 0.0,
     ) -> None:
         super().__init__()
         if not isinstance(wind_model, bool | np.bool_):
@@ -243,6 +259,9 @@ class RecedingHorizonGuidance(ControllerBase):
         self.knots = round(self.horizon / self.dt)
         if self.knots < 1:
             raise ValueError(f"horizon: must be at least one dt ({self.dt} s), got {horizon}")
+        # [s] the command's acceleration is the plan's this far ahead (module docstring); at
+        # most 1 s, twice the flight controller's lag: further ahead it is not the vehicle's
+        self.command_lead = in_closed_interval("command_lead", command_lead, 0.0, 1.0)
         self.weights = weights if weights is not None else TrackingWeights.paper()
         for field_name, size in (("position", 6), ("velocity", 6), ("control", 3), ("terminal", 6)):
             if len(getattr(self.weights, field_name)) != size:
@@ -314,7 +333,7 @@ class RecedingHorizonGuidance(ControllerBase):
             ref = self.task.vehicle_reference(t)
             self.diagnostics["plan_message"] += "; no plan yet, commanding the reference"
             return make_action(ref.position, ref.velocity, ref.acceleration)
-        position, velocity, acceleration = self.plan.vehicle_command(t)
+        position, velocity, acceleration = self.plan.vehicle_command(t, self.command_lead)
         return make_action(position - offset, velocity, acceleration)
 
     # -- input ------------------------------------------------------------------------------
@@ -450,12 +469,14 @@ class DDPGuidance(RecedingHorizonGuidance):
         wind_model: bool = True,
         command_limits: bool = True,
         limits: ALSettings | None = None,
+        command_lead: float = 0.0,
     ) -> None:
         if discretization not in DISCRETIZATIONS:
             raise ValueError(
                 f"discretization: must be one of {sorted(DISCRETIZATIONS)}, got {discretization!r}"
             )
-        super().__init__(horizon=horizon, dt=dt, weights=weights, wind_model=wind_model)
+        super().__init__(horizon=horizon, dt=dt, weights=weights, wind_model=wind_model,
+                         command_lead=command_lead)  # fmt: skip
         self.discretization: DiscretizationName = discretization
         self.alpha = in_closed_interval("alpha", alpha, 0.0, 1.0)
         if discretization == "euler" and self.alpha != 0.5:

@@ -154,6 +154,31 @@ def test_command_reproduces_the_plans_first_interval():
     np.testing.assert_allclose(p, plan.xs[0, :3], atol=1e-12)
 
 
+@pytest.mark.parametrize("lead", [0.0, 0.25, 0.3, 11.95])
+def test_the_command_lead_takes_the_acceleration_that_far_ahead(lead):
+    # position and velocity stay the plan's at t; the acceleration is the mean of the interval
+    # holding t + lead (0.3 s: the third interval; the knot itself belongs to the next one),
+    # zero once t + lead passes the horizon's end (12 s)
+    task, obs = hover_observation(load_offset=(2.0, 1.0, 0.0))
+    guidance = VIDDPGuidance(horizon=12.0, command_lead=min(lead, 1.0))
+    guidance.reset(task, obs, {})
+    guidance.act(obs, {})
+    plan, t = guidance.plan, 0.05
+    p0, v0, a0 = plan.vehicle_command(t)
+    p, v, a = plan.vehicle_command(t, lead)
+    np.testing.assert_array_equal(p, p0)
+    np.testing.assert_array_equal(v, v0)
+    k = int((t + lead) / plan.dt + 1e-9)
+    expected = (plan.velocities[k + 1, :3] - plan.velocities[k, :3]) / plan.dt if k < 120 else 0
+    np.testing.assert_allclose(a, expected, rtol=0, atol=1e-15)
+    assert lead != 0.25 or np.all(a != a0)  # the lead moved it to another interval
+    if lead <= 1.0:
+        action = guidance.act(obs, {})  # the controller commands with its lead
+        np.testing.assert_allclose(action[6:], guidance.plan.vehicle_command(0.0, lead)[2])
+    with pytest.raises(ValueError, match=r"command_lead: must lie in \[0.0, 1.0\], got 1.5"):
+        VIDDPGuidance(command_lead=1.5)
+
+
 def test_registered_names_and_bad_arguments():
     assert isinstance(make_controller("vi-ddp"), VIDDPGuidance)
     assert isinstance(make_controller("euler-ddp"), EulerDDPGuidance)

@@ -9,7 +9,8 @@ import pytest
 from planners.guidance import DDPGuidance, EulerDDPGuidance, VIDDPGuidance
 from slung_env.controllers import available_controllers, make_controller
 
-KEYWORDS = ["horizon", "dt", "alpha", "weights", "ddp", "wind_model", "command_limits", "limits"]
+KEYWORDS = ["horizon", "dt", "alpha", "weights", "ddp", "wind_model", "command_limits", "limits",
+            "command_lead"]  # fmt: skip
 
 
 @pytest.mark.parametrize(
