@@ -121,11 +121,12 @@ class AcadosGuidance(RecedingHorizonGuidance):
         wind_model: bool = True,
         command_limits: bool = True,
         command_lead: float = 0.0,
+        load_allowance: float = 0.0,
     ) -> None:
         if not acados_available():
             raise ImportError(f"controller 'acados-nmpc': {INSTALL_HINT}")
         super().__init__(horizon=horizon, dt=dt, weights=weights, wind_model=wind_model,
-                         command_lead=command_lead)  # fmt: skip
+                         command_lead=command_lead, load_allowance=load_allowance)  # fmt: skip
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator: must be one of {INTEGRATORS}, got {integrator!r}")
         if solver not in NLP_SOLVERS:
@@ -147,7 +148,6 @@ class AcadosGuidance(RecedingHorizonGuidance):
         self._ocps: dict[SolverKey, GuidanceOCP] = {}  # the compiled solvers, made at resets
         self._ocp = None  # the unconstrained solver of the task (None: it has obstacles)
         self._constrained = None  # the constrained one (None: no constraint)
-        self._constraints = None  # the constraints' evaluation on a plan (ConstraintStack)
 
     @classmethod
     def missing_requirement(cls) -> str:
@@ -176,7 +176,8 @@ class AcadosGuidance(RecedingHorizonGuidance):
             is_pole = np.array([isinstance(o, Pole) for o in task.obstacles], dtype=bool)
             rows = np.vstack([table[is_pole], table[~is_pole]]).reshape(-1, 6)
             # the points' margins are the DDP planner's (its radii and allowances)
-            obstacles = ObstacleConstraints(task.obstacles, task.clearance, 6, 3)
+            obstacles = ObstacleConstraints(task.obstacles, task.clearance, 6, 3,
+                                            self.load_allowance)  # fmt: skip
             self._constrained.set_constraints(limits, obstacles.margin, rows)
             self._limits = limits
             self._obstacle_set = obstacles if len(task.obstacles) else None

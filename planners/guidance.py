@@ -17,7 +17,9 @@
    `command_lead` [s] (0, the paper's, by default) takes the acceleration from the interval
    that far ahead instead, a feedforward for the flight controller's lag (its realized
    acceleration follows the commanded about 0.45 s late in the world, measured on training
-   seeds); positions and velocities stay the plan's at t.
+   seeds); positions and velocities stay the plan's at t. `load_allowance` [m] (0 by default)
+   widens the load's margin from the task's obstacles for the load model's error
+   (docs/guidance.md: the two together, tuned on training seeds).
 If the solve fails or gives non-finite numbers, the last good plan is kept and evaluated at the
 current time, and `diagnostics["plan_ok"]` says so. An observation unfit to plan from is treated
 the same way, with what was wrong in `diagnostics["plan_message"]`, before any solve:
@@ -249,6 +251,7 @@ class RecedingHorizonGuidance(ControllerBase):
         weights: TrackingWeights | None = None,
         wind_model: bool = True,
         command_lead: float = 0.0,
+        load_allowance: float = 0.0,
     ) -> None:
         super().__init__()
         if not isinstance(wind_model, bool | np.bool_):
@@ -262,6 +265,9 @@ class RecedingHorizonGuidance(ControllerBase):
         # [s] the command's acceleration is the plan's this far ahead (module docstring); at
         # most 1 s, twice the flight controller's lag: further ahead it is not the vehicle's
         self.command_lead = in_closed_interval("command_lead", command_lead, 0.0, 1.0)
+        # [m] added to the load's radius in the obstacles' constraints (module docstring): the
+        # load model's error, at most 1 m (the task's clearance itself)
+        self.load_allowance = in_closed_interval("load_allowance", load_allowance, 0.0, 1.0)
         self.weights = weights if weights is not None else TrackingWeights.paper()
         for field_name, size in (("position", 6), ("velocity", 6), ("control", 3), ("terminal", 6)):
             if len(getattr(self.weights, field_name)) != size:
@@ -470,13 +476,14 @@ class DDPGuidance(RecedingHorizonGuidance):
         command_limits: bool = True,
         limits: ALSettings | None = None,
         command_lead: float = 0.0,
+        load_allowance: float = 0.0,
     ) -> None:
         if discretization not in DISCRETIZATIONS:
             raise ValueError(
                 f"discretization: must be one of {sorted(DISCRETIZATIONS)}, got {discretization!r}"
             )
         super().__init__(horizon=horizon, dt=dt, weights=weights, wind_model=wind_model,
-                         command_lead=command_lead)  # fmt: skip
+                         command_lead=command_lead, load_allowance=load_allowance)  # fmt: skip
         self.discretization: DiscretizationName = discretization
         self.alpha = in_closed_interval("alpha", alpha, 0.0, 1.0)
         if discretization == "euler" and self.alpha != 0.5:
@@ -497,11 +504,11 @@ class DDPGuidance(RecedingHorizonGuidance):
         self._limits = planned_limits(task.command_limits)
         # the obstacles' constraints depend on the task alone (the limits' on the model, which
         # the wind estimate changes every cycle)
-        self._obstacles = (
-            ObstacleConstraints(task.obstacles, task.clearance, self.model.nx, self.model.nu)
-            if len(task.obstacles)
-            else None
-        )
+        self._obstacles = None
+        if len(task.obstacles):
+            self._obstacles = ObstacleConstraints(
+                task.obstacles, task.clearance, self.model.nx, self.model.nu, self.load_allowance
+            )
 
     def _model(self) -> Discretization:
         """The discretization of the current self.system (its air velocity changes)."""

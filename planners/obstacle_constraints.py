@@ -57,17 +57,24 @@ VEHICLE_ALLOWANCE = 0.45
 
 
 class ObstacleConstraints:
-    """The module docstring's constraints for `obstacles` with clearance [m] >= 0."""
+    """The module docstring's constraints for `obstacles` with clearance [m] >= 0; the load's
+    radius is widened by load_allowance [m] >= 0 (0 by default: `RecedingHorizonGuidance`)."""
 
     names = OBSTACLE_CONSTRAINT_NAMES
     size = len(OBSTACLE_CONSTRAINT_NAMES)
     units = ("m",) * len(OBSTACLE_CONSTRAINT_NAMES)
 
-    def __init__(self, obstacles: Obstacles, clearance: float, nx: int, nu: int) -> None:
+    def __init__(
+        self, obstacles: Obstacles, clearance: float, nx: int, nu: int, load_allowance: float = 0.0
+    ) -> None:
         if not isinstance(obstacles, Obstacles):
             raise ValueError(f"obstacles: expected an Obstacles, got {type(obstacles).__name__}")
         if not (np.isfinite(clearance) and clearance >= 0):
             raise ValueError(f"clearance: must be a finite number >= 0 [m], got {clearance!r}")
+        if not (np.isfinite(load_allowance) and load_allowance >= 0):
+            raise ValueError(
+                f"load_allowance: must be a finite number >= 0 [m], got {load_allowance!r}"
+            )
         self.obstacles = obstacles
         table = obstacles.table
         poles = np.array([isinstance(o, Pole) for o in obstacles], dtype=bool)
@@ -75,7 +82,8 @@ class ObstacleConstraints:
         # (K, 6): start (2), end (2), half thickness, height [m] (the table's row)
         self._walls = np.ascontiguousarray(table[~poles]).reshape(-1, 6)
         vehicle = VEHICLE_RADIUS + VEHICLE_ALLOWANCE
-        self.margin = np.array([vehicle, LOAD_RADIUS, 0.0, 0.0, 0.0]) + clearance
+        load = LOAD_RADIUS + load_allowance
+        self.margin = np.array([vehicle, load, 0.0, 0.0, 0.0]) + clearance
         # p_j = w_j,v x_v + w_j,l x_l: the vehicle point, the load, the line's points
         self._weights = np.array([[1.0, 0.0], [0.0, 1.0]] + [[1.0 - f, f] for f in LINE_FRACTIONS])
         self.nx, self.nu = nx, nu

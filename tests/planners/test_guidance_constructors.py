@@ -10,7 +10,7 @@ from planners.guidance import DDPGuidance, EulerDDPGuidance, VIDDPGuidance
 from slung_env.controllers import available_controllers, make_controller
 
 KEYWORDS = ["horizon", "dt", "alpha", "weights", "ddp", "wind_model", "command_limits", "limits",
-            "command_lead"]  # fmt: skip
+            "command_lead", "load_allowance"]  # fmt: skip
 
 
 @pytest.mark.parametrize(

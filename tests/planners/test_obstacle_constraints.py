@@ -118,9 +118,43 @@ def test_the_stack_puts_sets_side_by_side():
     np.testing.assert_array_equal(gu, np.vstack([lu, ou]))
 
 
+def test_the_load_allowance_widens_the_loads_margin_only():
+    # the load's column keeps the allowance more: exactly at a pole (margin - distance), at
+    # least that at a wall (its profile rises with the margin and widens with it); the
+    # vehicle's and the line's columns are unchanged; the guidance passes its keyword on
+    rng = np.random.default_rng(4)
+    xs = _states(rng, 6)
+    plain = ObstacleConstraints(OBSTACLES, 1.0, MODEL.nx, MODEL.nu)
+    wide = ObstacleConstraints(OBSTACLES, 1.0, MODEL.nx, MODEL.nu, load_allowance=0.2)
+    g0, g1 = plain.evaluate(xs, None), wide.evaluate(xs, None)
+    np.testing.assert_array_equal(np.delete(g1, 1, axis=1), np.delete(g0, 1, axis=1))
+    assert np.all(g1[:, 1] >= g0[:, 1] + 0.2 - 1e-12)
+    pole = ObstacleConstraints(Obstacles((POLE,)), 1.0, MODEL.nx, MODEL.nu, load_allowance=0.2)
+    np.testing.assert_allclose(
+        pole.evaluate(xs, None)[:, 1],
+        ObstacleConstraints(Obstacles((POLE,)), 1.0, MODEL.nx, MODEL.nu).evaluate(xs, None)[:, 1]
+        + 0.2,
+        rtol=0,
+        atol=1e-12,
+    )
+    assert wide.margin[1] == pytest.approx(plain.margin[1] + 0.2, abs=1e-15)
+    from planners.guidance import VIDDPGuidance
+    from slung_env.env import SlungLoadEnv
+
+    env = SlungLoadEnv("slalom", observation_mode="true")
+    obs, info = env.reset(seed=0)
+    guidance = VIDDPGuidance(load_allowance=0.2)
+    guidance.reset(info["task"], obs, info)
+    assert guidance._obstacles.margin[1] == pytest.approx(LOAD_RADIUS + 0.2 + 1.0)
+    with pytest.raises(ValueError, match=r"load_allowance: must lie in \[0.0, 1.0\]"):
+        VIDDPGuidance(load_allowance=-0.1)
+
+
 def test_bad_input_is_refused():
     with pytest.raises(ValueError, match="clearance: must be a finite number >= 0"):
         ObstacleConstraints(OBSTACLES, -1.0, 12, 3)
+    with pytest.raises(ValueError, match="load_allowance: must be a finite number >= 0"):
+        ObstacleConstraints(OBSTACLES, 1.0, 12, 3, load_allowance=float("nan"))
     with pytest.raises(ValueError, match="obstacles: expected an Obstacles"):
         ObstacleConstraints((OBSTACLES,), 1.0, 12, 3)
 

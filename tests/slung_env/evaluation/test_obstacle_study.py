@@ -53,3 +53,25 @@ def test_the_obstacles_study_as_the_readme_quotes_it(tmp_path, capsys):
             by_seed = sorted(group, key=lambda r: r["seed"])
             assert [r["saturated_steps"] for r in by_seed] == SATURATED[maneuver, controller]
             assert not any(r["failure"] for r in group)
+
+
+@pytest.mark.slow
+def test_the_command_lead_and_load_allowance_keep_every_target_on_held_out_seeds(tmp_path):
+    # docs/guidance.md's table: VI-DDP with command_lead 0.1 s and load_allowance 0.2 m (chosen
+    # on training seeds 0-5) flies the held-out slalom without a cut command, every body 1 m
+    # clear, cheaper than with the defaults (deterministic episodes: to the printed rounding)
+    study = tmp_path / "lead.toml"
+    study.write_text(
+        'name = "lead"\n[controller_options.vi-ddp]\ncommand_lead = 0.1\nload_allowance = 0.2\n'
+        '[[block]]\nname = "slalom"\ncontrollers = ["vi-ddp"]\nmaneuvers = ["slalom"]\n'
+        'seeds = [1000, 1001, 1002]\nobservation_mode = ["camera"]\nnavigation_errors = [true]\n'
+    )
+    out = tmp_path / "run"
+    args = ["run", "--study", str(study), "--out", str(out), "--no-report", "--no-progress"]
+    assert main([*args, "--workers", "2"]) == 0
+    rows = sorted((json.loads(line) for line in open(out / "episodes.jsonl")),
+                  key=lambda r: r["seed"])  # fmt: skip
+    assert [r["saturated_steps"] for r in rows] == [0, 0, 0]
+    assert [round(r["min_clearance_m"], 2) for r in rows] == [1.35, 1.32, 1.29]
+    assert [round(r["rmse_xy_ft"], 1) for r in rows] == [8.8, 9.0, 8.7]
+    assert [round(r["cost"], -2) for r in rows] == [24500, 26600, 23400]
