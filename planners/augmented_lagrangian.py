@@ -12,7 +12,10 @@ lambda <- max(0, lambda + rho g) and, while a violation is above its tolerance, 
 starts from them; the penalty grows by `penalty_factor` when a solve has not cut the violation
 to `progress` of the previous one; up to `max_outer` solves. The tolerance is `tolerance` on
 the first `near_knots` knots and `far_tolerance` beyond: a receding horizon flies the near
-knots and plans the far ones again every cycle (the guidance holds its first 2 s to 1 mm).
+knots and plans the far ones again every cycle (the guidance holds its first 2 s to 1 mm). An
+inner solve that starts with its penalty active also stops once the DDP's expected decrease is
+below `inner_decrease` of its cost (ALTRO's looser intermediate tolerance); one that starts
+inactive keeps the DDP's own rule.
 
 Inactive constraints (g < 0, lambda = 0) add exact zeros: a plan that never reaches its
 limits is bit-identical to the unconstrained one. A receding-horizon planner carries the
@@ -242,6 +245,7 @@ def solve_constrained(
         if xs is None and control_bounds is None and np.shape(us) == (n, problem.nu):
             us = np.array(us, dtype=float)
             xs = problem.rollout(us)  # the DDP's own first rollout, here to tell `active`
+        # (with control bounds the DDP projects us first: that first solve keeps its own rule)
         # a solve that starts inactive keeps the absolute rule: a plan that never reaches a
         # limit is the unconstrained one, bit for bit
         active = xs is not None and bool(np.any(lam + rho * penalized.constraints(xs, us) > 0))

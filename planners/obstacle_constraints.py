@@ -1,10 +1,10 @@
 """The task's obstacles as inequality constraints on a plan's knots (the slung model).
 
 At every knot of its window (a problem gives them to knots 1 .. N: x_0 is the measured state)
-five points of the model keep the task's
-clearance c [m] plus their radius r_j: the vehicle point (r = VEHICLE_RADIUS plus
-VEHICLE_ALLOWANCE, for what the plan does not model of where the vehicle flies), the load
-(r = LOAD_RADIUS) and three points of the line at 1/4, 1/2 and 3/4 of the way from the hook
+five points of the model keep the task's clearance c [m] plus their radius r_j: the vehicle
+point (r = VEHICLE_RADIUS plus VEHICLE_ALLOWANCE, for what the plan does not model of where the
+vehicle flies), the load (r = LOAD_RADIUS plus `load_allowance`, 0 by default, for the load
+model's error) and three points of the line at 1/4, 1/2 and 3/4 of the way from the hook
 (r = 0). Each constraint is in metres, <= 0 when held, the larger of
 
 - poles (flown around): g = r_j + c - d(p), d the exact signed distance to the nearest pole;
