@@ -159,19 +159,17 @@ class Plan:
         t + lead [s] >= 0 (`command_lead`; zero past the horizon's end); beyond the horizon the
         last interval is extrapolated with zero acceleration.
         """
-        s = (t - self.t0) / self.dt
-        j = int(np.clip(np.floor(s + 1e-9), 0, self.horizon - 1))
+        s, n = (t - self.t0) / self.dt, self.horizon
+        j = int(np.clip(np.floor(s + 1e-9), 0, n - 1))
         frac = float(np.clip(s - j, 0.0, 1.0))
         x0, x1 = self.xs[j, :3], self.xs[j + 1, :3]
         v0, v1 = self.velocities[j, :3], self.velocities[j + 1, :3]
-        if s > self.horizon:
-            return x1 + v1 * (t - self.t0 - self.horizon * self.dt), v1, np.zeros(3)
-        if lead == 0.0:
-            return x0 + frac * (x1 - x0), v0 + frac * (v1 - v0), (v1 - v0) / self.dt
-        ahead = int(np.clip(np.floor(s + lead / self.dt + 1e-9), 0, self.horizon))
+        if s > n:
+            return x1 + v1 * (t - self.t0 - n * self.dt), v1, np.zeros(3)
+        ahead = j if lead == 0.0 else int(np.clip(np.floor(s + lead / self.dt + 1e-9), 0, n))
         acceleration = (
             np.zeros(3)
-            if ahead == self.horizon
+            if ahead == n
             else (self.velocities[ahead + 1, :3] - self.velocities[ahead, :3]) / self.dt
         )
         return x0 + frac * (x1 - x0), v0 + frac * (v1 - v0), acceleration
