@@ -59,6 +59,7 @@ from planners.command_constraints import (
 )
 from planners.cost import TrackingWeights
 from planners.guidance import (
+    COMMAND_LEAD,
     Plan,
     RecedingHorizonGuidance,
     SolveReport,
@@ -120,7 +121,7 @@ class AcadosGuidance(RecedingHorizonGuidance):
         max_iterations: int = 50,
         wind_model: bool = True,
         command_limits: bool = True,
-        command_lead: float = 0.0,
+        command_lead: float = COMMAND_LEAD,
         load_allowance: float = 0.0,
     ) -> None:
         if not acados_available():

@@ -14,12 +14,12 @@
    first knot and the mean acceleration over the first interval (v_1 - v_0) / dt, so a flight
    controller that holds the command with constant acceleration over the period reproduces
    the plan's first interval; converted from the attachment point back to the centre of mass.
-   `command_lead` [s] (0, the paper's, by default) takes the acceleration from the interval
-   that far ahead instead, a feedforward for the flight controller's lag (its realized
-   acceleration follows the commanded about 0.45 s late in the world, measured on training
-   seeds); positions and velocities stay the plan's at t. `load_allowance` [m] (0 by default)
-   widens the load's margin from the task's obstacles for the load model's error
-   (docs/guidance.md: the two together, tuned on training seeds).
+   `command_lead` [s] (`COMMAND_LEAD`, 0.1, by default; 0 is the paper's command) takes the
+   acceleration from the plan that far ahead instead (interpolated between the intervals'
+   means), a feedforward for the flight controller's lag (its realized acceleration follows
+   the commanded about 0.45 s late in the world, measured on training seeds); positions and
+   velocities stay the plan's at t. `load_allowance` [m] (0 by default) widens the load's
+   margin from the task's obstacles for the load model's error (docs/guidance.md).
 If the solve fails or gives non-finite numbers, the last good plan is kept and evaluated at the
 current time, and `diagnostics["plan_ok"]` says so. An observation unfit to plan from is treated
 the same way, with what was wrong in `diagnostics["plan_message"]`, before any solve:
@@ -103,6 +103,11 @@ SPEED_MARGIN = 0.95
 # true state) one outer solve then suffices in 166 of 250 cycles, against 43 with the whole
 # horizon held to 1e-3, for 0.5 % more eq. 67 cost and the same 1.000 m flown clearance
 HELD_AHEAD = 2.0
+# [s] the command's default lead, chosen on the slalom's training seeds 0-5 (camera sensing,
+# navigation errors): it removed every command the flight controller cut (2 and 7 on two of
+# the six without it), every body 1.11 m clear or more, the eq. 67 cost 21,900-37,100 against
+# 37,300-44,700 (docs/guidance.md)
+COMMAND_LEAD = 0.1
 
 
 def limits_message(
@@ -155,9 +160,11 @@ class Plan:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Attachment-point position, velocity and acceleration (3,) each at time t.
 
-        Linear interpolation of the knots, and the mean acceleration of the interval holding
-        t + lead [s] >= 0 (`command_lead`; zero past the horizon's end); beyond the horizon the
-        last interval is extrapolated with zero acceleration.
+        Linear interpolation of the knots. The acceleration is the mean of the interval holding
+        t with no lead (the paper's command); with a lead [s] > 0 (`command_lead`) it is the
+        intervals' mean accelerations, placed at their midpoints, interpolated linearly at
+        t + lead (held at the first and last midpoints). Beyond the horizon the last interval is
+        extrapolated with zero acceleration.
         """
         s, n = (t - self.t0) / self.dt, self.horizon
         j = int(np.clip(np.floor(s + 1e-9), 0, n - 1))
@@ -166,12 +173,16 @@ class Plan:
         v0, v1 = self.velocities[j, :3], self.velocities[j + 1, :3]
         if s > n:
             return x1 + v1 * (t - self.t0 - n * self.dt), v1, np.zeros(3)
-        ahead = j if lead == 0.0 else int(np.clip(np.floor(s + lead / self.dt + 1e-9), 0, n))
-        acceleration = (
-            np.zeros(3)
-            if ahead == n
-            else (self.velocities[ahead + 1, :3] - self.velocities[ahead, :3]) / self.dt
-        )
+        if lead == 0.0 or n == 1:
+            acceleration = (v1 - v0) / self.dt
+        else:
+            # an interval's mean acceleration is its midpoint's to second order: a lead shorter
+            # than dt then moves the command by lead / dt of the way to the next interval's
+            u = float(np.clip(s + lead / self.dt - 0.5, 0.0, n - 1))
+            k = min(int(u), n - 2)
+            w = u - k
+            a = self.velocities[k : k + 3, :3]
+            acceleration = ((1.0 - w) * (a[1] - a[0]) + w * (a[2] - a[1])) / self.dt
         return x0 + frac * (x1 - x0), v0 + frac * (v1 - v0), acceleration
 
     def _knots_from(self, t: float, count: int) -> np.ndarray:
@@ -248,7 +259,7 @@ class RecedingHorizonGuidance(ControllerBase):
         dt: float = 0.1,
         weights: TrackingWeights | None = None,
         wind_model: bool = True,
-        command_lead: float = 0.0,
+        command_lead: float = COMMAND_LEAD,
         load_allowance: float = 0.0,
     ) -> None:
         super().__init__()
@@ -473,7 +484,7 @@ class DDPGuidance(RecedingHorizonGuidance):
         wind_model: bool = True,
         command_limits: bool = True,
         limits: ALSettings | None = None,
-        command_lead: float = 0.0,
+        command_lead: float = COMMAND_LEAD,
         load_allowance: float = 0.0,
     ) -> None:
         if discretization not in DISCRETIZATIONS:

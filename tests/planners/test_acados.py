@@ -255,8 +255,8 @@ def test_minimal_coordinates_round_trip(theta, phi, rates, vehicle_velocity):
 @pytest.mark.parametrize("wind_model", [False, True])
 def test_acados_nmpc_flies_the_hover_like_vi_ddp_in_closed_loop(wind_model):
     # true state, the kicked hover for 60 s: RTI with RK4 against VI-DDP (measured without
-    # the wind model: cost 2,746.9 against 2,744.3, RMS 2.425 ft against 2.424 ft; with the
-    # load's drag, in the hover's calm air: 2,688.2 against 2,684.6)
+    # the wind model: cost 2,647.0 against 2,644.5; with the load's drag, in the hover's calm
+    # air: 2,600.9 against 2,598.0)
     env = SlungLoadEnv("hover", observation_mode="true", duration=60.0)
     costs = {}
     for name in ("vi-ddp", "acados-nmpc"):
@@ -267,8 +267,8 @@ def test_acados_nmpc_flies_the_hover_like_vi_ddp_in_closed_loop(wind_model):
     if not wind_model:
         # docs/guidance.md's figures (the paper's model, no aerodynamics), deterministic in
         # the true state: to their printed rounding
-        assert costs["acados-nmpc"] == pytest.approx(2746.9, abs=0.05)
-        assert costs["vi-ddp"] == pytest.approx(2744.3, abs=0.05)
+        assert costs["acados-nmpc"] == pytest.approx(2647.0, abs=0.05)
+        assert costs["vi-ddp"] == pytest.approx(2644.5, abs=0.05)
     else:
         assert costs["acados-nmpc"] == pytest.approx(costs["vi-ddp"], rel=3e-3)
 

@@ -143,8 +143,9 @@ def test_warm_start_shifts_the_previous_solution_and_holds_the_trim():
 
 
 def test_command_reproduces_the_plans_first_interval():
+    # the paper's command (no lead): the first interval's mean acceleration
     task, obs = hover_observation(load_offset=(2.0, 1.0, 0.0))
-    guidance = VIDDPGuidance()
+    guidance = VIDDPGuidance(command_lead=0.0)
     guidance.reset(task, obs, {})
     action = guidance.act(obs, {})
     plan = guidance.plan
@@ -154,29 +155,51 @@ def test_command_reproduces_the_plans_first_interval():
     np.testing.assert_allclose(p, plan.xs[0, :3], atol=1e-12)
 
 
-@pytest.mark.parametrize("lead", [0.0, 0.25, 0.3, 11.95])
+@pytest.mark.parametrize("lead", [0.0, 0.04, 0.25, 0.3, 1.0])
 def test_the_command_lead_takes_the_acceleration_that_far_ahead(lead):
-    # position and velocity stay the plan's at t; the acceleration is the mean of the interval
-    # holding t + lead (0.3 s: the third interval; the knot itself belongs to the next one),
-    # zero once t + lead passes the horizon's end (12 s)
+    # position and velocity stay the plan's at t; the acceleration is the interval means
+    # (at their midpoints) interpolated at t + lead: a brute-force np.interp per axis
     task, obs = hover_observation(load_offset=(2.0, 1.0, 0.0))
-    guidance = VIDDPGuidance(horizon=12.0, command_lead=min(lead, 1.0))
+    guidance = VIDDPGuidance(horizon=12.0, command_lead=lead)
     guidance.reset(task, obs, {})
     guidance.act(obs, {})
-    plan, t = guidance.plan, 0.05
-    p0, v0, a0 = plan.vehicle_command(t)
-    p, v, a = plan.vehicle_command(t, lead)
-    np.testing.assert_array_equal(p, p0)
-    np.testing.assert_array_equal(v, v0)
-    k = int((t + lead) / plan.dt + 1e-9)
-    expected = (plan.velocities[k + 1, :3] - plan.velocities[k, :3]) / plan.dt if k < 120 else 0
-    np.testing.assert_allclose(a, expected, rtol=0, atol=1e-15)
-    assert lead != 0.25 or np.all(a != a0)  # the lead moved it to another interval
-    if lead <= 1.0:
-        action = guidance.act(obs, {})  # the controller commands with its lead
-        np.testing.assert_allclose(action[6:], guidance.plan.vehicle_command(0.0, lead)[2])
+    plan = guidance.plan
+    means = np.diff(plan.velocities[:, :3], axis=0) / plan.dt
+    midpoints = plan.t0 + (np.arange(plan.horizon) + 0.5) * plan.dt
+    for t in (0.0, 0.05, 0.13, 11.9, 11.99):
+        p0, v0, a0 = plan.vehicle_command(t)
+        p, v, a = plan.vehicle_command(t, lead)
+        np.testing.assert_array_equal(p, p0)
+        np.testing.assert_array_equal(v, v0)
+        if lead == 0.0:  # the paper's command: the mean of the interval holding t
+            expected = means[min(int((t - plan.t0) / plan.dt + 1e-9), plan.horizon - 1)]
+        else:
+            expected = [np.interp(t + lead, midpoints, means[:, i]) for i in range(3)]
+        np.testing.assert_allclose(a, expected, rtol=0, atol=1e-12)  # round-off of the weights
+    assert lead != 0.25 or np.all(plan.vehicle_command(0.05, lead)[2] != a0)
+    action = guidance.act(obs, {})  # the controller commands with its lead
+    np.testing.assert_allclose(action[6:], guidance.plan.vehicle_command(0.0, lead)[2])
     with pytest.raises(ValueError, match=r"command_lead: must lie in \[0.0, 1.0\], got 1.5"):
         VIDDPGuidance(command_lead=1.5)
+
+
+@pytest.mark.parametrize("lead", [0.03, 0.1, 0.37])
+def test_the_command_lead_is_exact_for_an_acceleration_linear_in_time(lead):
+    # v(t) = a0 t + j t^2 / 2 makes every interval's mean the acceleration at its midpoint, so
+    # the lead's interpolation returns a(t + lead) = a0 + j (t + lead) to round-off, from the
+    # first interval's midpoint on (before it, the first mean is held)
+    dt, n = 0.1, 30
+    a0, jerk = np.array([1.0, -2.0, 0.5]), np.array([-3.0, 1.5, 0.2])
+    times = dt * np.arange(n + 1)
+    velocities = np.zeros((n + 1, 6))
+    velocities[:, :3] = np.outer(times, a0) + 0.5 * np.outer(times**2, jerk)
+    plan = Plan(0.0, dt, np.zeros((n + 1, 12)), np.zeros((n, 3)), velocities, 0.0)
+    for t in np.linspace(0.05, 2.5, 50):
+        _, _, a = plan.vehicle_command(t, lead)
+        np.testing.assert_allclose(a, a0 + jerk * max(t + lead, dt / 2), rtol=0, atol=1e-12)
+    # without a lead the command lags by half an interval on average: the interval's mean
+    _, _, a = plan.vehicle_command(0.0)
+    np.testing.assert_allclose(a, a0 + jerk * dt / 2, rtol=0, atol=1e-12)
 
 
 def test_registered_names_and_bad_arguments():
@@ -242,7 +265,7 @@ def test_a_physically_inconsistent_estimate_keeps_the_last_good_plan(load_positi
     assert message in guidance.diagnostics["plan_message"]
     assert guidance.plan is good  # not the new "last good plan"
     np.testing.assert_allclose(action[:3], good.vehicle_command(0.1)[0])
-    np.testing.assert_allclose(action[6:], good.vehicle_command(0.1)[2])
+    np.testing.assert_allclose(action[6:], good.vehicle_command(0.1, guidance.command_lead)[2])
     assert np.linalg.norm(action[6:]) < 1.0  # no dive
 
 

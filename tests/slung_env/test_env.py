@@ -132,9 +132,9 @@ def test_controllers_through_the_env_reproduce_section_7():
 
 TRUE_LATE = {
     "reference": 12.603975581950,
-    "vi-ddp": 0.01722528315725451,
+    "vi-ddp": 0.01610312476165696,
 }  # [ft] max |x error| 75-85 s
-TRUE_RETURNS = {"reference": -21595.101888691, "vi-ddp": -2728.8294003354363}
+TRUE_RETURNS = {"reference": -21595.101888691, "vi-ddp": -2641.691769160174}
 
 
 def test_learner_wrapper_is_accepted_by_stable_baselines3_and_drives_the_command():
@@ -249,9 +249,10 @@ def test_charged_latency_delays_the_command():
 def test_synthetic_sensing_vi_ddp_holds_the_paper_figures():
     # Navigation errors on, the load UKF fed by the camera's geometric output (1 px noise, 2%
     # drop-outs, a frame per 0.133 s with that latency). Scored on the TRUTH (info). Measured:
-    # VI-DDP steady error before the big kick (40-50 s) 0.54 ft (paper, Sec. 7.2: < 2.5 ft),
-    # 0.17 ft left 25-35 s after the 10 ft/s kick (0.43 and 0.25 ft before the planners' drag
-    # model and the wind states, issue 14); reference follower 12.6 ft; load estimate
+    # VI-DDP steady error before the big kick (40-50 s) 0.52 ft (paper, Sec. 7.2: < 2.5 ft),
+    # 0.14 ft left 25-35 s after the 10 ft/s kick (0.54 and 0.17 ft before the command lead,
+    # 0.43 and 0.25 ft before the planners' drag model and the wind states, issue 14);
+    # reference follower 12.6 ft; load estimate
     # error RMS 0.44 ft (the navigation's attitude error, Fig. 13); 677 frames in 90 s.
     env = SlungLoadEnv("hover", observation_mode="synthetic")
     out = {}
@@ -274,8 +275,8 @@ def test_synthetic_sensing_vi_ddp_holds_the_paper_figures():
     vi, ref = out["vi-ddp"], out["reference"]
     assert vi["steady"] < 2.5  # the paper's bound
     assert (round(vi["steady"], 2), round(vi["late"], 2), round(ref["late"], 1)) == (
-        0.54,
-        0.17,
+        0.52,
+        0.14,
         12.6,
     )  # docs/environment.md
     assert round(vi["estimate"], 2) == 0.44 and vi["frames"] == 677  # as measured
@@ -286,8 +287,8 @@ SYNTHETIC_FIGURES = {  # [ft] measured, frames
     # (0.43317667232189 with estimate_wind=False)
     "reference": {"steady": 7.1522080003693, "late": 12.603975581950, "estimate": 0.43217935433357,
                   "frames": 677},
-    "vi-ddp": {"steady": 0.5391123879801257, "late": 0.1657452529127695,
-               "estimate": 0.43909784130884744, "frames": 677},
+    "vi-ddp": {"steady": 0.5181172413490347, "late": 0.13831188531577918,
+               "estimate": 0.43911083414582525, "frames": 677},
 }  # fmt: skip
 
 
@@ -296,9 +297,10 @@ SYNTHETIC_FIGURES = {  # [ft] measured, frames
 )
 def test_vi_and_euler_ddp_track_better_than_the_reference_after_the_transient(maneuver, window):
     # Navigation errors on, synthetic camera. Measured horizontal load error RMS after the
-    # transient, reference / VI-DDP / Euler-DDP: way-point 15.5 / 0.40 / 0.44 ft, circle
-    # 6.70 / 0.40 / 0.47 ft (the paper's Figs. 14-17 against 10-11). (Before the wind states
-    # and the planners' drag, issue 14: 0.36 / 0.40 and 0.48 / 0.56 ft.)
+    # transient, reference / VI-DDP / Euler-DDP: way-point 15.5 / 0.38 / 0.43 ft, circle
+    # 6.70 / 0.40 / 0.46 ft (the paper's Figs. 14-17 against 10-11). (Before the command lead:
+    # 0.40 / 0.44 and 0.40 / 0.47 ft; before the wind states and the planners' drag, issue 14:
+    # 0.36 / 0.40 and 0.48 / 0.56 ft.)
     env = SlungLoadEnv(maneuver, observation_mode="synthetic")
     rms = {}
     for name in ("reference", "vi-ddp", "euler-ddp"):
@@ -309,17 +311,17 @@ def test_vi_and_euler_ddp_track_better_than_the_reference_after_the_transient(ma
         w = (t >= window[0]) & (t < window[1])
         rms[name] = float(np.sqrt(np.mean(error[w] ** 2)))
     assert rms == pytest.approx(TRACKING_RMS[maneuver], rel=FIGURE_RTOL)
-    readme = {"waypoint": (15.5, 0.40, 0.44), "circle": (6.7, 0.40, 0.47)}[maneuver]
+    readme = {"waypoint": (15.5, 0.38, 0.43), "circle": (6.7, 0.40, 0.46)}[maneuver]
     assert (round(rms["reference"], 1), round(rms["vi-ddp"], 2), round(rms["euler-ddp"], 2)) == (
         readme
     )
 
 
 TRACKING_RMS = {  # [ft] horizontal load error RMS after the transient, measured
-    "waypoint": {"reference": 15.526950626519, "vi-ddp": 0.3959721878118037,
-                 "euler-ddp": 0.444126794068287},
-    "circle": {"reference": 6.7231580771484, "vi-ddp": 0.3972894206724302,
-               "euler-ddp": 0.46521671774528556},
+    "waypoint": {"reference": 15.526950626519, "vi-ddp": 0.3849629553359532,
+                 "euler-ddp": 0.43016142052439976},
+    "circle": {"reference": 6.7231580771484, "vi-ddp": 0.39520163754370186,
+               "euler-ddp": 0.4642697786138643},
 }  # fmt: skip
 
 

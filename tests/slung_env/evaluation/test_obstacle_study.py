@@ -9,31 +9,23 @@ from slung_env.evaluation.cli import main
 
 # README: collisions of 3 episodes, and the smallest clearance [m] over the seeds (min, max)
 QUOTED = {
-    ("waypoint_ridge", "vi-ddp"): (0, 1.11, 1.34),
-    ("waypoint_ridge", "euler-ddp"): (0, 1.10, 1.30),
-    ("waypoint_ridge", "acados-nmpc"): (0, 1.10, 1.32),
+    ("waypoint_ridge", "vi-ddp"): (0, 1.09, 1.34),
+    ("waypoint_ridge", "euler-ddp"): (0, 1.07, 1.30),
+    ("waypoint_ridge", "acados-nmpc"): (0, 1.09, 1.32),
     ("waypoint_ridge", "distilled"): (3, -0.20, -0.01),
     ("waypoint_ridge", "ppo"): (3, -0.31, -0.08),
     ("waypoint_ridge", "damping"): (3, -0.25, -0.19),
     ("waypoint_ridge", "reference"): (3, -0.28, -0.28),
-    ("slalom", "vi-ddp"): (0, 1.31, 1.36),
-    ("slalom", "euler-ddp"): (0, 1.30, 1.37),
-    ("slalom", "acados-nmpc"): (0, 1.29, 1.36),
+    ("slalom", "vi-ddp"): (0, 1.28, 1.35),
+    ("slalom", "euler-ddp"): (0, 1.27, 1.36),
+    ("slalom", "acados-nmpc"): (0, 1.30, 1.35),
     ("slalom", "distilled"): (3, -0.21, -0.13),
     ("slalom", "ppo"): (3, -0.22, -0.02),
     ("slalom", "damping"): (3, -0.29, -0.12),
     ("slalom", "reference"): (3, -0.12, -0.12),
 }
-# README: the steps whose command the flight controller cut, by seed 1000, 1001, 1002: the
-# measured speed over its 5 m/s limit while the vehicle accelerates round the slalom's poles
-SATURATED = {
-    ("waypoint_ridge", "vi-ddp"): [0, 0, 0],
-    ("waypoint_ridge", "euler-ddp"): [0, 0, 0],
-    ("slalom", "vi-ddp"): [0, 5, 0],
-    ("slalom", "euler-ddp"): [2, 9, 0],
-    ("waypoint_ridge", "acados-nmpc"): [0, 0, 0],
-    ("slalom", "acados-nmpc"): [5, 7, 3],
-}
+# README: the planners keep the flight controller's limits, so it cuts none of their commands
+PLANNERS = ("vi-ddp", "euler-ddp", "acados-nmpc")
 
 
 @pytest.mark.slow
@@ -49,20 +41,20 @@ def test_the_obstacles_study_as_the_readme_quotes_it(tmp_path, capsys):
         clearance = [r["min_clearance_m"] for r in group]
         assert len(group) == 3 and sum(r["collisions"] for r in group) == collisions
         assert (round(min(clearance), 2), round(max(clearance), 2)) == (low, high), clearance
-        if (maneuver, controller) in SATURATED:
-            by_seed = sorted(group, key=lambda r: r["seed"])
-            assert [r["saturated_steps"] for r in by_seed] == SATURATED[maneuver, controller]
+        if controller in PLANNERS:
+            assert [r["saturated_steps"] for r in group] == [0, 0, 0], (maneuver, controller)
             assert not any(r["failure"] for r in group)
 
 
 @pytest.mark.slow
-def test_the_command_lead_and_load_allowance_keep_every_target_on_held_out_seeds(tmp_path):
-    # docs/guidance.md's table: VI-DDP with command_lead 0.1 s and load_allowance 0.2 m (chosen
-    # on training seeds 0-5) flies the held-out slalom without a cut command, every body 1 m
-    # clear, cheaper than with the defaults (deterministic episodes: to the printed rounding)
+def test_without_the_command_lead_the_flight_controller_cuts_the_slalom(tmp_path):
+    # docs/guidance.md's table: VI-DDP with the paper's command (command_lead = 0) on the
+    # held-out slalom; the vehicle flies above the speed limit where the commanded acceleration
+    # reverses between poles, and the flight controller cuts the command (deterministic
+    # episodes: to the printed rounding)
     study = tmp_path / "lead.toml"
     study.write_text(
-        'name = "lead"\n[controller_options.vi-ddp]\ncommand_lead = 0.1\nload_allowance = 0.2\n'
+        'name = "lead"\n[controller_options.vi-ddp]\ncommand_lead = 0.0\n'
         '[[block]]\nname = "slalom"\ncontrollers = ["vi-ddp"]\nmaneuvers = ["slalom"]\n'
         'seeds = [1000, 1001, 1002]\nobservation_mode = ["camera"]\nnavigation_errors = [true]\n'
     )
@@ -71,7 +63,6 @@ def test_the_command_lead_and_load_allowance_keep_every_target_on_held_out_seeds
     assert main([*args, "--workers", "2"]) == 0
     rows = sorted((json.loads(line) for line in open(out / "episodes.jsonl")),
                   key=lambda r: r["seed"])  # fmt: skip
-    assert [r["saturated_steps"] for r in rows] == [0, 0, 0]
-    assert [round(r["min_clearance_m"], 2) for r in rows] == [1.35, 1.32, 1.29]
-    assert [round(r["rmse_xy_ft"], 1) for r in rows] == [8.8, 9.0, 8.7]
-    assert [round(r["cost"], -2) for r in rows] == [24500, 26600, 23400]
+    assert [r["saturated_steps"] for r in rows] == [0, 5, 0]
+    assert [round(r["min_clearance_m"], 2) for r in rows] == [1.36, 1.31, 1.32]
+    assert [round(r["cost"], -2) for r in rows] == [39900, 45100, 37200]

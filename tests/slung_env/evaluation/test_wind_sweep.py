@@ -14,8 +14,8 @@ from slung_env.evaluation.study import load_study, parse_study
 # docs/evaluation.md, the way-point: RMS error [ft] at 0, 3, 5, 8 m/s, the mean over the
 # three held-out seeds and two directions
 QUOTED = {
-    "vi-ddp": (0.69, 0.97, 1.40, 2.19),
-    "vi-ddp, still air": (0.87, 1.97, 4.09, 9.08),
+    "vi-ddp": (0.69, 0.98, 1.42, 2.23),
+    "vi-ddp, still air": (0.88, 1.97, 4.08, 9.06),
     "damping": (3.52, 3.86, 4.99, 8.67),
     "reference": (11.32, 10.30, 8.94, 8.10),
 }
@@ -46,8 +46,8 @@ def test_the_wind_sweep_as_quoted(tmp_path):
         # seeded episodes: equal to the printed rounding (0.005 ft)
         assert [round(m, 2) for m in measured[controller]] == list(quoted), controller
     # in still air the planner's error above calm air grows with the square of the wind, as
-    # the drag does (measured 0.122, 0.129, 0.128 ft per (m/s)^2 at 3, 5, 8 m/s; 10% is
-    # twice their spread); its wind model takes 75-82 % of that excess away (measured 0.18-0.25)
+    # the drag does (measured 0.122, 0.128, 0.128 ft per (m/s)^2 at 3, 5, 8 m/s; 10% is
+    # twice their spread); its wind model takes 73-81 % of that excess away (measured 0.19-0.27)
     vi = np.array(measured["vi-ddp, still air"])
     per_square = (vi[1:] - vi[0]) / np.array([3.0, 5.0, 8.0]) ** 2
     assert per_square.max() / per_square.min() < 1.1
