@@ -10,16 +10,17 @@
    the end (Sec. 6.1); the first call starts from the trim;
 3. runs the DDP (at most 5 iterations, Armijo search; planners.ddp) on the eq. 67 cost against
    the task's references at the knots;
-4. returns the plan at the current time as the vehicle command: position and velocity of the
-   first knot and the mean acceleration over the first interval (v_1 - v_0) / dt, so a flight
-   controller that holds the command with constant acceleration over the period reproduces
-   the plan's first interval; converted from the attachment point back to the centre of mass.
-   `command_lead` [s] (`COMMAND_LEAD`, 0.1, by default; 0 is the paper's command) takes the
-   acceleration from the plan that far ahead instead (interpolated between the intervals'
-   means), a feedforward for the flight controller's lag (its realized acceleration follows
-   the commanded about 0.45 s late in the world, measured on training seeds); positions and
-   velocities stay the plan's at t. `load_allowance` [m] (0 by default) widens the load's
-   margin from the task's obstacles for the load model's error (docs/guidance.md).
+4. returns the plan at the current time as the vehicle command, converted from the
+   attachment point back to the centre of mass: position and velocity of the first knot and,
+   in the paper's command (`command_lead = 0`), the mean acceleration over the first interval
+   (v_1 - v_0) / dt, so a flight controller that holds the command with constant acceleration
+   over the period reproduces the plan's first interval. By default `command_lead` [s]
+   (`COMMAND_LEAD`, 0.1) takes the acceleration from the plan that far ahead instead
+   (interpolated between the intervals' means), a feedforward for the flight controller's
+   lag (its realized acceleration follows the commanded about 0.45 s late in the world,
+   measured on training seeds); positions and velocities stay the plan's at t.
+   `load_allowance` [m] (0 by default) widens the load's margin from the task's obstacles for
+   the load model's error (docs/guidance.md).
 If the solve fails or gives non-finite numbers, the last good plan is kept and evaluated at the
 current time, and `diagnostics["plan_ok"]` says so. An observation unfit to plan from is treated
 the same way, with what was wrong in `diagnostics["plan_message"]`, before any solve:
