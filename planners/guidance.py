@@ -102,7 +102,8 @@ SPEED_MARGIN = 0.95
 # [s] the part of a plan held to the outer loop's 1e-3 (1 mm for an obstacle); beyond, 3e-2: a
 # knot 2 s ahead is planned again 20 times before it is flown. On the slalom (guidance model,
 # true state) one outer solve then suffices in 166 of 250 cycles, against 43 with the whole
-# horizon held to 1e-3, for 0.5 % more eq. 67 cost and the same 1.000 m flown clearance
+# horizon held to 1e-3, for 0.5 % more eq. 67 cost and the same 1.000 m flown clearance (both
+# measured with the paper's command, before COMMAND_LEAD)
 HELD_AHEAD = 2.0
 # [s] the command's default lead, chosen on the slalom's training seeds 0-5 (camera sensing,
 # navigation errors): it removed every command the flight controller cut (2 and 7 on two of
