@@ -44,6 +44,17 @@ def test_the_obstacles_study_as_the_readme_quotes_it(tmp_path, capsys):
         if controller in PLANNERS:
             assert [r["saturated_steps"] for r in group] == [0, 0, 0], (maneuver, controller)
             assert not any(r["failure"] for r in group)
+    # README: VI-DDP's load RMS error over the seeds [ft]; docs/guidance.md: its slalom cost by
+    # seed, 17-21 % below the paper's command's (the next test)
+    vi = {m: sorted((r for r in rows if r["maneuver"] == m and r["controller"] == "vi-ddp"),
+                    key=lambda r: r["seed"]) for m in ("waypoint_ridge", "slalom")}  # fmt: skip
+    rms = {m: [r["rmse_xy_ft"] for r in group] for m, group in vi.items()}
+    assert (round(min(rms["waypoint_ridge"]), 2), round(max(rms["waypoint_ridge"]), 2)) == (
+        0.38,
+        0.67,
+    )
+    assert (round(min(rms["slalom"]), 1), round(max(rms["slalom"]), 1)) == (9.5, 10.0)
+    assert [round(r["cost"], -2) for r in vi["slalom"]] == [32100, 35700, 30700]
 
 
 @pytest.mark.slow
@@ -65,4 +76,5 @@ def test_without_the_command_lead_the_flight_controller_cuts_the_slalom(tmp_path
                   key=lambda r: r["seed"])  # fmt: skip
     assert [r["saturated_steps"] for r in rows] == [0, 5, 0]
     assert [round(r["min_clearance_m"], 2) for r in rows] == [1.36, 1.31, 1.32]
+    assert [round(r["rmse_xy_ft"], 1) for r in rows] == [10.4, 10.9, 10.0]
     assert [round(r["cost"], -2) for r in rows] == [39900, 45100, 37200]
